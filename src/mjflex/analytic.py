@@ -1,0 +1,230 @@
+"""The paper's assumed-mode arm model with one flexible mode (Eqs. 2-13), corrected per ERRATA.
+
+Coordinates: θ from the horizontal X axis, gravity along −Y, q1 the modal coordinate of the
+first clamped-free mode φ1 (printed normalisation, Eq. 10), w(x, t) = φ1(x) q1(t).
+
+Corrections applied (ERRATA, 'Equations'); ``printed=True`` restores the printed Eq. 13:
+
+- Eq. 2, V: V = g sinθ (m l/2 + m_p l) + g cosθ q1 (m/l E1 + m_p C1) + ½ EI D1 q1²
+  (payload weight and the weight acting on the deflection).
+- Eq. 13, v0: 2 θ̇ q1 q̇1 (m/l A1 + m_p C1²) + g cosθ (m l/2 + m_p l) − g sinθ q1 (m/l E1 + m_p C1)
+  (d/dt(α0 θ̇) brings q1; the printed gravity term ½ m g cosθ lacks l and the payload).
+- Eq. 13, v1: EI D1 q1 − θ̇² q1 (m/l A1 + m_p C1²) + g cosθ (m/l E1 + m_p C1).
+- Eq. 7: R_1 = F ∂y/∂q1 when the pin sits on the flexible boom (mount ``beam``); R_1 = 0 for the
+  paper's ``hub`` mount.
+
+J = m l²/3 (uniform boom about its pivot; ERRATA). An optional modal damping c1 q̇1 in the q1
+equation lets the one-mode model carry the chain's first-mode structural damping.
+
+References
+----------
+Li & Khajepour, J. Sound Vib. 280 (2005) 759-775, Eqs. 2-13, 17-19.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from mjflex.beam import mode_integrals, mode_shape
+from mjflex.hydraulics import CylinderGeometry, HydraulicCylinder, joint_torque
+from mjflex.params import Params
+
+__all__ = ["ArmModel", "StaticEquilibrium", "AnalyticArm", "static_equilibrium"]
+
+
+@dataclass(frozen=True)
+class ArmModel:
+    """Coefficients of the one-mode arm (Eqs. 11-13), resolved once from the parameters.
+
+    Attributes are the paper's symbols: ``J`` [kg·m²], ``m_l`` = m/l [kg/m], ``m_p`` [kg],
+    ``length`` l [m], ``EI`` [N·m²], mode integrals ``A1 B1 C1 D1 E1`` (:mod:`mjflex.beam`), ``g``
+    [m/s²], ``c1`` modal damping [kg/s], ``printed`` selects the printed Eq. 13.
+    """
+
+    J: float
+    m_l: float
+    m_p: float
+    length: float
+    EI: float
+    A1: float
+    B1: float
+    C1: float
+    D1: float
+    E1: float
+    g: float
+    c1: float = 0.0
+    printed: bool = False
+
+    @classmethod
+    def from_params(cls, params: Params, *, printed: bool = False,
+                    damping_ratio: float = 0.0) -> ArmModel:
+        """Build from :class:`~mjflex.params.Params`; ``damping_ratio`` ζ1 of the first mode
+        (θ locked) sets c1 = 2 ζ1 ω1 α1."""
+        b = params.boom
+        mi = mode_integrals(b.length)
+        model = cls(J=b.mass * b.length**2 / 3.0, m_l=b.mass / b.length, m_p=b.payload,
+                    length=b.length, EI=b.EI, A1=mi.A, B1=mi.B, C1=mi.C, D1=mi.D, E1=mi.E,
+                    g=b.gravity, printed=printed)
+        if damping_ratio:
+            c1 = 2.0 * damping_ratio * model.clamped_frequency() * model.modal_mass
+            model = cls(**{**model.__dict__, "c1": c1})
+        return model
+
+    @property
+    def modal_mass(self) -> float:
+        """α1 = m/l A1 + m_p C1² [kg] (Eq. 12)."""
+        return self.m_l * self.A1 + self.m_p * self.C1**2
+
+    @property
+    def coupling(self) -> float:
+        """γ1 = m/l B1 + m_p l C1 [kg·m] (Eq. 12)."""
+        return self.m_l * self.B1 + self.m_p * self.length * self.C1
+
+    @property
+    def gravity_moment(self) -> float:
+        """m l/2 + m_p l [kg·m]: weight moment of the rigid boom and payload (ERRATA Eq. 2)."""
+        return self.m_l * self.length**2 / 2.0 + self.m_p * self.length
+
+    @property
+    def gravity_modal(self) -> float:
+        """m/l E1 + m_p C1 [kg]: the weight's projection on the mode (ERRATA Eq. 2)."""
+        return self.m_l * self.E1 + self.m_p * self.C1
+
+    def clamped_frequency(self) -> float:
+        """Flexible frequency with θ locked, ω1 = √(EI D1 / α1) [rad/s] (one-mode model)."""
+        return math.sqrt(self.EI * self.D1 / self.modal_mass)
+
+    def mass_matrix(self, q1: float) -> tuple[float, float, float]:
+        """``(α0, γ1, α1)`` of M in Eq. 12."""
+        a1 = self.modal_mass
+        return self.J + self.m_p * self.length**2 + a1 * q1 * q1, self.coupling, a1
+
+    def bias(self, theta: float, q1: float, theta_dot: float,
+             q1_dot: float) -> tuple[float, float]:
+        """``(v0, v1)`` of Eq. 13 (corrected, or printed if ``self.printed``), plus c1 q̇1."""
+        a1 = self.modal_mass
+        c, s = math.cos(theta), math.sin(theta)
+        if self.printed:
+            v0 = 2.0 * theta_dot * q1_dot * a1 + 0.5 * self.m_l * self.length * self.g * c
+            v1 = self.EI * self.D1 * q1 - theta_dot**2 * q1 * a1
+        else:
+            gm = self.g * self.gravity_modal
+            v0 = (2.0 * theta_dot * q1 * q1_dot * a1 + self.g * self.gravity_moment * c
+                  - gm * s * q1)
+            v1 = self.EI * self.D1 * q1 - theta_dot**2 * q1 * a1 + gm * c
+        return v0, v1 + self.c1 * q1_dot
+
+    def accelerations(self, theta: float, q1: float, theta_dot: float, q1_dot: float,
+                      torque: float, modal_force: float = 0.0) -> tuple[float, float]:
+        """``(θ̈, q̈1)`` from M q̈ + v = [T_f, R_1] (Eq. 11)."""
+        a0, g1, a1 = self.mass_matrix(q1)
+        v0, v1 = self.bias(theta, q1, theta_dot, q1_dot)
+        r0, r1 = torque - v0, modal_force - v1
+        det = a0 * a1 - g1 * g1
+        return (a1 * r0 - g1 * r1) / det, (a0 * r1 - g1 * r0) / det
+
+    def energy(self, theta: float, q1: float, theta_dot: float, q1_dot: float) -> float:
+        """Mechanical energy T + V [J] (Eq. 2, corrected V)."""
+        a0, g1, a1 = self.mass_matrix(q1)
+        kinetic = 0.5 * (a0 * theta_dot**2 + 2.0 * g1 * theta_dot * q1_dot + a1 * q1_dot**2)
+        potential = (self.g * (self.gravity_moment * math.sin(theta)
+                               + self.gravity_modal * math.cos(theta) * q1)
+                     + 0.5 * self.EI * self.D1 * q1 * q1)
+        return kinetic + potential
+
+    def tip_deflection(self, q1: float) -> float:
+        """w(l, t) = C1 q1 [m] (Eq. 9)."""
+        return self.C1 * q1
+
+
+@dataclass(frozen=True)
+class StaticEquilibrium:
+    """The arm at rest at ``theta``: sag, holding force and torque, pressures and spool."""
+
+    theta: float
+    q1: float
+    tip_deflection: float
+    y: float
+    force: float
+    torque: float
+    p1: float
+    p2: float
+    spool: float
+
+
+class AnalyticArm:
+    """The full one-mode plant: arm (Eq. 11) + cylinder (Eqs. 14-19), state (θ, q1, θ̇, q̇1, P1, P2).
+
+    ``mount`` follows the parameters: ``hub`` pins the cylinder to the rigid hub (R_1 = 0),
+    ``beam`` pins it on the boom at l1, offset u = φ1(l1) q1 normal to the boom (ERRATA Eq. 7).
+    """
+
+    def __init__(self, params: Params, *, printed: bool = False, damping_ratio: float = 0.0,
+                 arm: ArmModel | None = None) -> None:
+        self.params = params
+        self.arm = arm or ArmModel.from_params(params, printed=printed,
+                                               damping_ratio=damping_ratio)
+        self.geometry = CylinderGeometry.from_params(params.boom, params.hydraulics)
+        self.cylinder = HydraulicCylinder(params.hydraulics, self.geometry)
+        self.phi_pin = (float(mode_shape(params.boom.l1, params.boom.length))
+                        if params.boom.mount == "beam" else 0.0)
+
+    def kinematics(self, theta: float, q1: float, theta_dot: float,
+                   q1_dot: float) -> tuple[float, float, float, float]:
+        """``(y, ẏ, ∂y/∂θ, ∂y/∂q1)`` of the cylinder for the configured mount."""
+        y, y_t, _, y_u = self.geometry.derivatives(theta, self.phi_pin * q1)
+        y_q = y_u * self.phi_pin
+        return y, y_t * theta_dot + y_q * q1_dot, y_t, y_q
+
+    def rhs(self, state: np.ndarray | tuple, spool: float) -> tuple[float, ...]:
+        """Time derivative of (θ, q1, θ̇, q̇1, P1, P2) at spool position ``spool`` [m]."""
+        theta, q1, theta_dot, q1_dot, p1, p2 = state
+        y, y_dot, y_t, y_q = self.kinematics(theta, q1, theta_dot, q1_dot)
+        force = self.cylinder.force((p1, p2))
+        th_dd, q_dd = self.arm.accelerations(theta, q1, theta_dot, q1_dot,
+                                             joint_torque(force, y_t), force * y_q)
+        dp1, dp2 = self.cylinder.derivatives((p1, p2), spool, y, y_dot)
+        return theta_dot, q1_dot, th_dd, q_dd, dp1, dp2
+
+    def torque(self, state: np.ndarray | tuple) -> float:
+        """Cylinder torque about the pivot T_f = F ∂y/∂θ [N·m] (Eq. 6)."""
+        theta, q1 = state[0], state[1]
+        _, y_t, _, _ = self.geometry.derivatives(theta, self.phi_pin * q1)
+        return joint_torque(self.cylinder.force((state[4], state[5])), y_t)
+
+    def equilibrium(self, theta: float) -> StaticEquilibrium:
+        """The arm at rest at ``theta`` under gravity, held by the cylinder.
+
+        v1 = R_1 gives the sag q1 and v0 = T_f the holding torque (Eq. 11 with q̈ = q̇ = 0);
+        with the ``beam`` mount R_1 depends on the force, solved by fixed-point iteration
+        (contraction factor ~ F ∂y/∂q1 / (EI D1) < 1e-2). Pressures from
+        :meth:`~mjflex.hydraulics.HydraulicCylinder.holding_state`.
+        """
+        arm = self.arm
+        q1 = -arm.g * arm.gravity_modal * math.cos(theta) / (arm.EI * arm.D1)
+        for _ in range(100):
+            _, _, y_t, y_q = self.kinematics(theta, q1, 0.0, 0.0)
+            force = arm.bias(theta, q1, 0.0, 0.0)[0] / y_t
+            q1_new = (force * y_q - arm.g * arm.gravity_modal * math.cos(theta)) / (arm.EI * arm.D1)
+            if abs(q1_new - q1) <= 1e-15 + 1e-13 * abs(q1):
+                q1 = q1_new
+                break
+            q1 = q1_new
+        y, _, y_t, _ = self.kinematics(theta, q1, 0.0, 0.0)
+        force = arm.bias(theta, q1, 0.0, 0.0)[0] / y_t
+        (p1, p2), spool = self.cylinder.holding_state(force)
+        return StaticEquilibrium(theta=theta, q1=q1, tip_deflection=arm.tip_deflection(q1), y=y,
+                                 force=force, torque=force * y_t, p1=p1, p2=p2, spool=spool)
+
+    def initial_state(self, theta0: float) -> np.ndarray:
+        """At rest at ``theta0`` with the static sag and equilibrium pressures."""
+        eq = self.equilibrium(theta0)
+        return np.array([theta0, eq.q1, 0.0, 0.0, eq.p1, eq.p2])
+
+
+def static_equilibrium(params: Params, theta: float) -> StaticEquilibrium:
+    """Static equilibrium of the corrected one-mode arm at ``theta`` [rad]."""
+    return AnalyticArm(params).equilibrium(theta)

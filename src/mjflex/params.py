@@ -1,0 +1,242 @@
+"""Parameters of the boom, the hydraulics and the simulation.
+
+Every field is an ``--set NAME=VALUE`` name at the CLI. Defaults are the paper's Table 1
+(Li & Khajepour, J. Sound Vib. 280 (2005) 759-775) with the units fixed as in ERRATA.md, plus
+the additions the paper does not give (stroke, dead volume, pressure clamp, mount, links, ...).
+Each field carries its unit and its source in ``metadata``; SI units throughout (angles in rad).
+
+Validation happens on construction: a bad value raises :class:`ParamError` (a ``ValueError``)
+naming the field and the value, e.g. ``payload must be >= 0 kg, got -5``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+__all__ = [
+    "ParamError",
+    "BoomParams",
+    "HydraulicParams",
+    "SimParams",
+    "Params",
+    "MOUNTS",
+    "parse_assignments",
+]
+
+MOUNTS = ("hub", "beam")
+
+
+class ParamError(ValueError):
+    """A parameter is unknown or has an invalid value (the CLI turns it into exit status 2)."""
+
+
+def _f(default: Any, unit: str, source: str) -> Any:
+    return field(default=default, metadata={"unit": unit, "source": source})
+
+
+def _check(name: str, value: Any, unit: str, *, low: float | None = None,
+           strict: bool = False, high: float | None = None) -> None:
+    """Raise :class:`ParamError` unless ``value`` is finite and within ``[low, high]``."""
+    u = f" {unit}" if unit and unit != "-" else ""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParamError(f"{name} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ParamError(f"{name} must be finite, got {value}")
+    if low is not None and (value <= low if strict else value < low):
+        op = ">" if strict else ">="
+        raise ParamError(f"{name} must be {op} {low:g}{u}, got {value:g}")
+    if high is not None and value > high:
+        raise ParamError(f"{name} must be <= {high:g}{u}, got {value:g}")
+
+
+def _unit(obj: Any, name: str) -> str:
+    return {f.name: f.metadata.get("unit", "") for f in dataclasses.fields(obj)}[name]
+
+
+@dataclass(frozen=True)
+class BoomParams:
+    """The flexible boom, its payload and the cylinder mounting geometry (Fig. 1, Table 1)."""
+
+    length: float = _f(10.0, "m", "Table 1 (L)")
+    mass: float = _f(468.0, "kg", "Table 1 (m)")
+    EI: float = _f(1.0e8, "N·m²", "Table 1 (EI)")
+    payload: float = _f(400.0, "kg", "Table 1 (m_p, 0-600); Sec. 4 nominal 400")
+    l0: float = _f(1.0, "m", "Table 1 (l_0, pivot to cylinder base)")
+    l1: float = _f(1.0, "m", "Table 1 (l_1, pivot to cylinder pin)")
+    alpha: float = _f(0.0, "rad", "Table 1 (α = 0°)")
+    gravity: float = _f(9.81, "m/s²", "standard gravity")
+    links: int = _f(10, "-", "addition: rigid segments of the MuJoCo chain (DESIGN)")
+    mount: str = _f("hub", "-", "addition: 'hub' (paper, R_1 = 0) or 'beam' (ERRATA Eq. 7)")
+    structural_damping: float = _f(
+        0.005, "-", "addition: damping ratio at the chain's 2nd mode (welded steel)")
+
+    def __post_init__(self) -> None:
+        for name in ("length", "EI", "l0", "l1"):
+            _check(name, getattr(self, name), _unit(self, name), low=0.0, strict=True)
+        _check("mass", self.mass, "kg", low=0.0, strict=True)
+        _check("payload", self.payload, "kg", low=0.0)
+        _check("alpha", self.alpha, "rad", low=-math.pi / 2, high=math.pi / 2)
+        _check("gravity", self.gravity, "m/s²", low=0.0)
+        _check("structural_damping", self.structural_damping, "", low=0.0, high=1.0)
+        if isinstance(self.links, bool) or not isinstance(self.links, int) or self.links < 2:
+            raise ParamError(f"links must be an integer >= 2, got {self.links!r}")
+        if self.links > 200:
+            raise ParamError(f"links must be <= 200, got {self.links}")
+        if self.mount not in MOUNTS:
+            raise ParamError(f"mount must be one of {', '.join(MOUNTS)}, got {self.mount!r}")
+        if self.l1 >= self.length:
+            raise ParamError(f"l1 must be < length ({self.length:g} m), got {self.l1:g}")
+
+
+@dataclass(frozen=True)
+class HydraulicParams:
+    """Servo valve, cylinder and oil (Sec. 2.3, Table 1, ERRATA 'What the paper does not give')."""
+
+    supply_pressure: float = _f(
+        6.0e8, "Pa", "Table 1 (P_s) as printed; 6e6 is likely meant (ERRATA)")
+    tank_pressure: float = _f(0.0, "Pa", "addition: P_r (paper: tank reference)")
+    flow_gain: float = _f(0.0063, "m²/(s·√Pa)", "Table 1 (k_q; printed unit m, ERRATA)")
+    leakage: float = _f(3.0e-12, "m⁵/(N·s)", "Table 1 (C_im, printed C_m)")
+    oil_density: float = _f(900.0, "kg/m³", "Table 1 (ρ; no equation uses it)")
+    area_bore: float = _f(0.02, "m²", "Table 1 (A_1, piston side)")
+    area_rod: float = _f(0.01, "m²", "Table 1 (A_2, rod side annulus)")
+    beta_e: float = _f(1.5e9, "Pa", "Table 1 (β_e 1e9-2e9; printed N/m⁵); Sec. 4 nominal 1.5e9")
+    dead_volume: float = _f(5.0e-4, "m³", "addition: oil volume at either end of the stroke")
+    theta_min: float = _f(math.radians(15.0), "rad", "addition: angle at full retraction")
+    theta_max: float = _f(math.radians(90.0), "rad", "addition: angle at full extension")
+    pressure_clamp: bool = _f(True, "-", "addition: hold pressures >= tank (cavitation)")
+
+    def __post_init__(self) -> None:
+        for name in ("flow_gain", "area_bore", "area_rod", "beta_e", "dead_volume"):
+            _check(name, getattr(self, name), _unit(self, name), low=0.0, strict=True)
+        for name in ("leakage", "oil_density"):
+            _check(name, getattr(self, name), _unit(self, name), low=0.0)
+        _check("tank_pressure", self.tank_pressure, "Pa")
+        _check("supply_pressure", self.supply_pressure, "Pa")
+        if self.supply_pressure <= self.tank_pressure:
+            raise ParamError(
+                f"supply_pressure must be > tank_pressure ({self.tank_pressure:g} Pa), "
+                f"got {self.supply_pressure:g}")
+        if self.area_rod >= self.area_bore:
+            raise ParamError(
+                f"area_rod must be < area_bore ({self.area_bore:g} m²), got {self.area_rod:g}")
+        _check("theta_min", self.theta_min, "rad", low=0.0, strict=True, high=math.pi)
+        _check("theta_max", self.theta_max, "rad", low=0.0, strict=True, high=math.pi)
+        if self.theta_max <= self.theta_min:
+            raise ParamError(
+                f"theta_max must be > theta_min ({self.theta_min:g} rad), got {self.theta_max:g}")
+        if not isinstance(self.pressure_clamp, bool):
+            raise ParamError(f"pressure_clamp must be true or false, got {self.pressure_clamp!r}")
+
+
+@dataclass(frozen=True)
+class SimParams:
+    """Time stepping of the plant and the controller (DESIGN, 'Plant and actuator layer')."""
+
+    timestep: float = _f(1.0e-4, "s", "addition: physics step (semi-implicit Euler)")
+    control_rate: float = _f(1000.0, "Hz", "addition: controller rate, zero-order hold")
+
+    def __post_init__(self) -> None:
+        _check("timestep", self.timestep, "s", low=0.0, strict=True, high=0.01)
+        _check("control_rate", self.control_rate, "Hz", low=0.0, strict=True)
+        ratio = 1.0 / (self.control_rate * self.timestep)
+        if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6 * ratio:
+            raise ParamError(
+                f"control_rate must make 1/(control_rate*timestep) a whole number of physics "
+                f"steps (timestep {self.timestep:g} s), got {self.control_rate:g}")
+
+    @property
+    def steps_per_tick(self) -> int:
+        """Physics steps per control tick."""
+        return round(1.0 / (self.control_rate * self.timestep))
+
+
+_GROUPS = {"boom": BoomParams, "hydraulics": HydraulicParams, "sim": SimParams}
+
+
+@dataclass(frozen=True)
+class Params:
+    """All parameters: ``boom``, ``hydraulics`` and ``sim``, with one flat namespace of names."""
+
+    boom: BoomParams = field(default_factory=BoomParams)
+    hydraulics: HydraulicParams = field(default_factory=HydraulicParams)
+    sim: SimParams = field(default_factory=SimParams)
+
+    def __post_init__(self) -> None:
+        h, b = self.hydraulics, self.boom
+        if h.theta_min + b.alpha <= 0.0 or h.theta_max + b.alpha >= math.pi:
+            raise ParamError(
+                f"alpha must keep theta_min + alpha > 0 and theta_max + alpha < pi, "
+                f"got {b.alpha:g}")
+
+    @staticmethod
+    def field_names() -> list[str]:
+        """Every parameter name accepted by ``--set``, in declaration order."""
+        return [f.name for cls in _GROUPS.values() for f in dataclasses.fields(cls)]
+
+    @staticmethod
+    def field_info(name: str) -> tuple[str, dataclasses.Field]:
+        """``(group, Field)`` of a parameter name; unknown names list the valid ones."""
+        for group, cls in _GROUPS.items():
+            for f in dataclasses.fields(cls):
+                if f.name == name:
+                    return group, f
+        raise ParamError(
+            f"unknown parameter {name!r}; valid names: {', '.join(Params.field_names())}")
+
+    def replace(self, **overrides: Any) -> Params:
+        """A copy with parameters changed by flat name, e.g. ``p.replace(payload=600)``."""
+        groups: dict[str, dict[str, Any]] = {g: {} for g in _GROUPS}
+        for name, value in overrides.items():
+            group, _ = self.field_info(name)
+            groups[group][name] = value
+        return Params(**{g: dataclasses.replace(getattr(self, g), **kv)
+                         for g, kv in groups.items()})
+
+    def flat(self) -> dict[str, Any]:
+        """Every parameter by its ``--set`` name, with the value used."""
+        return {f.name: getattr(getattr(self, g), f.name)
+                for g, cls in _GROUPS.items() for f in dataclasses.fields(cls)}
+
+
+def _parse_value(name: str, text: str) -> Any:
+    _, f = Params.field_info(name)
+    kind = type(f.default)
+    text = text.strip()
+    if kind is bool:
+        low = text.lower()
+        if low in ("1", "true", "on", "yes"):
+            return True
+        if low in ("0", "false", "off", "no"):
+            return False
+        raise ParamError(f"{name} must be true or false, got {text!r}")
+    if kind is int:
+        try:
+            return int(text)
+        except ValueError:
+            raise ParamError(f"{name} must be an integer, got {text!r}") from None
+    if kind is float:
+        try:
+            return float(text)
+        except ValueError:
+            raise ParamError(f"{name} must be a number, got {text!r}") from None
+    return text
+
+
+def parse_assignments(items: list[str] | tuple[str, ...]) -> dict[str, Any]:
+    """Parse ``NAME=VALUE`` strings (the CLI's ``--set``) into typed overrides.
+
+    Raises :class:`ParamError` for a malformed item, an unknown name or an unparsable value.
+    Validation of the value itself happens when the :class:`Params` is built.
+    """
+    out: dict[str, Any] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep or not name:
+            raise ParamError(f"--set expects NAME=VALUE, got {item!r}")
+        out[name] = _parse_value(name, text)
+    return out
