@@ -55,3 +55,64 @@ def test_console_script_help_runs():
     res = subprocess.run([sys.executable, "-m", "mjflex.cli", "--help"], capture_output=True,
                          text=True, check=False)
     assert res.returncode == 0 and "modes" in res.stdout
+
+
+CONTRACT = ("settling_time_s", "overshoot_pct", "final_error_deg", "peak_tip_deflection_m",
+            "residual_vibration_m", "peak_torque_nm", "peak_spool_m", "spool_reversals_per_s",
+            "min_pressure_pa", "max_pressure_pa", "cavitation_time_s", "steps", "wall_time_s",
+            "params")
+
+
+@pytest.mark.parametrize("plant", ["mujoco", "analytic"])
+def test_simulate_json_and_csv_contract(capsys, tmp_path, plant):
+    csv_path = tmp_path / "run.csv"
+    code, out, err = run(capsys, "simulate", "--controller", "open-loop", "--plant", plant,
+                         "--duration", "0.3", "--set", "payload=200", "--json", "-",
+                         "--csv", str(csv_path))
+    assert code == 0, err
+    rec = json.loads(out)
+    for key in CONTRACT:
+        assert key in rec, key
+    assert rec["steps"] == 3000
+    p = rec["params"]
+    assert p["payload"] == 200.0 and p["controller"] == "open-loop" and p["plant"] == plant
+    assert "open_loop_spool_m" in p and p["theta_final_deg"] == pytest.approx(60.0)
+    lines = csv_path.read_text().splitlines()
+    assert lines[0].startswith("t,theta,theta_dot,q1,q1_dot,tip_deflection,spool,torque,p1,p2")
+    assert len(lines) == 1 + 301
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["--theta-final", "100"], "target angle 100 deg is outside the cylinder stroke"),
+        (["--theta0", "5"], "initial angle 5 deg is outside the cylinder stroke"),
+        (["--duration", "0"], "duration must be > 0 s, got 0"),
+        (["--duration", "nan"], "--duration: must be finite"),
+        (["--set", "payload=-5"], "payload must be >= 0 kg, got -5"),
+        (["--csv", "/nonexistent/dir/x.csv"], "cannot write '/nonexistent/dir/x.csv'"),
+        (["--plant", "lego"], "invalid choice: 'lego'"),
+    ],
+)
+def test_simulate_bad_input(capsys, argv, match):
+    code, _, err = run(capsys, "simulate", "--controller", "open-loop", *argv)
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and match in err
+
+
+def test_model_command_writes_loadable_mjcf(capsys, tmp_path):
+    import mujoco
+
+    path = tmp_path / "m.xml"
+    code, out, _ = run(capsys, "model", "--out", str(path), "--set", "links=6",
+                       "--set", "mount=beam")
+    assert code == 0 and "stiffness scale" in out
+    model = mujoco.MjModel.from_xml_path(str(path))
+    assert model.njnt == 7 and "links=6" in path.read_text()
+
+
+def test_modes_has_chain_keys(capsys):
+    code, out, _ = run(capsys, "modes", "--json", "-")
+    data = json.loads(out)
+    assert code == 0
+    assert data["chain_error_pct"] == pytest.approx(0.0, abs=0.3) and data["mac"] > 0.999

@@ -11,6 +11,7 @@ import json
 import math
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any, NoReturn
 
 from mjflex.params import ParamError, Params, parse_assignments
@@ -89,11 +90,120 @@ def _build_modes(p: argparse.ArgumentParser) -> None:
     _add_json(p, "the frequencies")
 
 
+def _build_model(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", required=True, metavar="PATH", help="where to write the MJCF")
+    _add_set(p)
+
+
+def _cmd_model(args: argparse.Namespace) -> int:
+    from mjflex.mjcf import tune_chain
+
+    tuning = tune_chain(params_from_args(args))
+    try:
+        with open(args.out, "w", encoding="utf-8") as fh:
+            fh.write(tuning.xml)
+    except OSError as exc:
+        raise UsageError(f"cannot write {args.out!r}: {exc.strerror}") from None
+    print(f"wrote {args.out}: stiffness scale {tuning.stiffness_scale:.6g}, first mode "
+          f"{tuning.omega[0]:.5g} rad/s (exact {tuning.exact_rad_s:.5g})")
+    return 0
+
+
+def _degrees(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return value
+
+
+def _build_simulate(p: argparse.ArgumentParser) -> None:
+    from mjflex.simulate import CONTROLLERS, PLANTS
+
+    p.add_argument("--controller", choices=CONTROLLERS, default=CONTROLLERS[0])
+    p.add_argument("--plant", choices=PLANTS, default="mujoco")
+    p.add_argument("--theta0", type=_degrees, default=30.0, metavar="DEG",
+                   help="initial angle, degrees (default 30)")
+    p.add_argument("--theta-final", type=_degrees, default=60.0, metavar="DEG",
+                   help="target angle, degrees (default 60)")
+    p.add_argument("--duration", type=_degrees, default=5.0, metavar="S",
+                   help="simulated time, seconds (default 5)")
+    p.add_argument("--spool", type=_degrees, default=None, metavar="M",
+                   help="open-loop spool opening, m (default: reach the target in about 1.5 s)")
+    _add_set(p)
+    _add_json(p, "the metrics and parameters")
+    p.add_argument("--csv", metavar="PATH", help="write the trajectory (one row per tick)")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+
+
+def _check_writable(path: str | None) -> None:
+    """Fail early (before a long run) if ``path`` cannot be written; leave no file behind."""
+    if path is None or path == "-":
+        return
+    target = Path(path)
+    existed = target.exists()
+    try:
+        with open(target, "a", encoding="utf-8"):
+            pass
+    except OSError as exc:
+        raise UsageError(f"cannot write {path!r}: {exc.strerror}") from None
+    if not existed:
+        target.unlink()
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from mjflex.simulate import RunSpec, record, run, write_csv
+
+    for path in (args.json, args.csv):
+        _check_writable(path)
+    options = {}
+    if args.spool is not None:
+        if args.controller != "open-loop":
+            raise UsageError("--spool applies to --controller open-loop only")
+        options["spool"] = args.spool
+    spec = RunSpec(params=params_from_args(args), controller=args.controller, plant=args.plant,
+                   theta0=math.radians(args.theta0), theta_final=math.radians(args.theta_final),
+                   duration=args.duration, options=options)
+    try:
+        spec.validate()
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    result = run(spec)
+    rec = record(result)
+    if args.csv:
+        write_csv(result.trajectory, args.csv)
+    write_json(args.json, rec)
+    if not args.quiet and args.json != "-":
+        _print_summary(rec)
+    if result.trajectory.failure:
+        print(f"mjflex: run failed: {result.trajectory.failure}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _print_summary(rec: dict[str, Any]) -> None:
+    p = rec["params"]
+    print(f"{p['controller']} on the {p['plant']} plant, {p['theta0_deg']:g} -> "
+          f"{p['theta_final_deg']:g} deg, {p['duration_s']:g} s")
+    for key, value in rec.items():
+        if key in ("params", "failure"):
+            continue
+        text = "never" if value is None else (f"{value:.6g}" if isinstance(value, float)
+                                              else str(value))
+        print(f"  {key:<24s} {text}")
+
+
 # name -> (help, add arguments, run)
 _COMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None],
                            Callable[[argparse.Namespace], int]]] = {
-    "modes": ("first-mode frequencies: exact beam with tip mass, one-mode model",
+    "simulate": ("one rollout: plant + controller, metrics as JSON, trajectory as CSV",
+                 _build_simulate, _cmd_simulate),
+    "modes": ("first-mode frequencies: exact beam, one-mode model, MuJoCo chain",
               _build_modes, _cmd_modes),
+    "model": ("write the tuned MJCF of the boom for the given parameters",
+              _build_model, _cmd_model),
 }
 
 

@@ -1,0 +1,59 @@
+"""Speed of a rollout against bare MuJoCo stepping of the same model (``mjflex bench``)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+from typing import Any
+
+import mujoco
+
+from mjflex.mjcf import load_model
+from mjflex.simulate import RunSpec, run
+
+__all__ = ["bare_mujoco_seconds", "benchmark"]
+
+
+def bare_mujoco_seconds(spec: RunSpec, steps: int, repeats: int = 3) -> float:
+    """Best-of-``repeats`` wall time of ``steps`` plain ``mj_step`` calls on the run's model,
+    starting from the same posture with a constant actuator force (no Python per step but the
+    loop)."""
+    model, _ = load_model(spec.params)
+    best = float("inf")
+    for _ in range(repeats):
+        data = mujoco.MjData(model)
+        data.qpos[0] = spec.theta0
+        data.ctrl[0] = 6.0e4
+        step = mujoco.mj_step
+        start = time.perf_counter()
+        for _ in range(steps):
+            step(model, data)
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def benchmark(spec: RunSpec, repeats: int = 3, analytic: bool = True) -> dict[str, Any]:
+    """Best-of-``repeats`` closed-loop wall time of ``spec`` on the MuJoCo plant, the same number
+    of bare ``mj_step`` calls, their ratio and the real-time factor; optionally the analytic
+    plant's time for the same run."""
+    spec = replace(spec, plant="mujoco")
+    results = [run(spec) for _ in range(repeats)]
+    closed = min(r.trajectory.wall_time_s for r in results)
+    steps = results[0].trajectory.steps
+    bare = bare_mujoco_seconds(spec, steps, repeats)
+    out: dict[str, Any] = {
+        "controller": spec.controller,
+        "duration_s": spec.duration,
+        "steps": steps,
+        "closed_loop_s": closed,
+        "bare_mujoco_s": bare,
+        "overhead_ratio": closed / bare,
+        "realtime_factor": spec.duration / closed,
+        "us_per_step": 1e6 * closed / steps,
+        "bare_us_per_step": 1e6 * bare / steps,
+    }
+    if analytic:
+        an = run(replace(spec, plant="analytic"))
+        out["analytic_s"] = an.trajectory.wall_time_s
+        out["analytic_realtime_factor"] = spec.duration / an.trajectory.wall_time_s
+    return out

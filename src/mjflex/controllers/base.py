@@ -1,0 +1,42 @@
+"""The small controller interface every controller implements.
+
+A controller is designed from parameters by a pure function, then holds only its memory:
+
+    ctrl.reset(setup)          # once per run, with the plant's initial condition
+    spool = ctrl(obs)          # every control tick, from the plant's Observation
+    ctrl.diagnostics           # latest internal signals (T_v, s, z, ...) for logging
+    ctrl.gains()               # every gain and design choice, for the run's ``params``
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+from mjflex.params import Params
+from mjflex.plant import Observation
+
+__all__ = ["Controller", "Setup"]
+
+
+@dataclass(frozen=True)
+class Setup:
+    """What a controller learns at reset: the run's task and the plant at rest."""
+
+    params: Params
+    theta0: float
+    theta_final: float
+    initial: Observation
+    hold_spool: float
+    plant: str
+
+
+class Controller(Protocol):
+    name: str
+    diagnostics: dict[str, float]
+
+    def reset(self, setup: Setup) -> None: ...
+
+    def __call__(self, obs: Observation) -> float: ...
+
+    def gains(self) -> dict[str, Any]: ...

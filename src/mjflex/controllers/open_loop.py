@@ -1,0 +1,85 @@
+"""The paper's open-loop valve step (Fig. 4): the valve opened at t = 0 with a constant spool
+and closed when θ reaches θ_final."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from mjflex.controllers.base import Setup
+from mjflex.hydraulics import CylinderGeometry
+from mjflex.params import Params
+from mjflex.plant import Observation
+
+__all__ = ["OpenLoopStep", "default_step_spool"]
+
+
+def default_step_spool(params: Params, theta0: float, theta_final: float, force: float,
+                       travel_time: float = 1.5) -> float:
+    """Spool that moves the cylinder from θ0 to θ_final in about ``travel_time`` [s].
+
+    At a steady piston speed v with the valve open (x_v > 0, leakage neglected) the flows are
+    A_bore v = k_q x_v √(P_s − P1) and A_rod v = k_q x_v √(P2 − P_r) (Eqs. 14-16); with Eq. 19
+    holding the load F this gives (v / (k_q x_v))² = (A_bore P_s − A_rod P_r − F) / (A_bore³ +
+    A_rod³), solved for x_v with v = Δy / travel_time (mirrored for x_v < 0). The load changes
+    with θ and the arm must accelerate, so the real trip takes somewhat longer.
+    """
+    if not (travel_time > 0.0 and math.isfinite(travel_time)):
+        raise ValueError(f"travel_time must be > 0 s, got {travel_time}")
+    h = params.hydraulics
+    g = CylinderGeometry.from_params(params.boom, h)
+    dy = g.length(theta_final) - g.length(theta0)
+    sign = 1.0 if dy >= 0 else -1.0
+    ps, pr = h.supply_pressure, h.tank_pressure
+    a1, a2 = h.area_bore, h.area_rod
+    if sign > 0:  # P1 = P_s − (A1 v/(k x))², P2 = P_r + (A2 v/(k x))²
+        head = a1 * ps - a2 * pr - force
+    else:  # P1 = P_r + (A1 v/(k x))², P2 = P_s − (A2 v/(k x))²
+        head = force - a1 * pr + a2 * ps
+    if head <= 0.0:
+        raise ValueError(f"the supply pressure {ps:g} Pa cannot move the load {force:g} N "
+                         "in that direction")
+    speed = abs(dy) / travel_time
+    return sign * speed / (h.flow_gain * math.sqrt(head / (a1**3 + a2**3)))
+
+
+class OpenLoopStep:
+    """Constant spool from t = 0 until θ crosses θ_final, then the valve closes (x_v = 0).
+
+    ``spool=None`` picks :func:`default_step_spool` (θ_final in about 1.5 s).
+    """
+
+    name = "open-loop"
+
+    def __init__(self, spool: float | None = None, travel_time: float = 1.5) -> None:
+        if spool is not None and not math.isfinite(spool):
+            raise ValueError(f"spool must be finite, got {spool}")
+        self.spool_setting = spool
+        self.travel_time = travel_time
+        self.spool = 0.0
+        self.closed = False
+        self.diagnostics: dict[str, float] = {}
+        self._target = 0.0
+        self._sign = 1.0
+
+    def reset(self, setup: Setup) -> None:
+        self._target = setup.theta_final
+        self._sign = 1.0 if setup.theta_final >= setup.theta0 else -1.0
+        force = setup.initial.torque / _moment_arm(setup)
+        self.spool = (self.spool_setting if self.spool_setting is not None else
+                      default_step_spool(setup.params, setup.theta0, setup.theta_final, force,
+                                         self.travel_time))
+        self.closed = False
+
+    def __call__(self, obs: Observation) -> float:
+        if not self.closed and (obs.theta - self._target) * self._sign >= 0.0:
+            self.closed = True
+        return 0.0 if self.closed else self.spool
+
+    def gains(self) -> dict[str, Any]:
+        return {"open_loop_spool_m": self.spool, "travel_time_s": self.travel_time}
+
+
+def _moment_arm(setup: Setup) -> float:
+    g = CylinderGeometry.from_params(setup.params.boom, setup.params.hydraulics)
+    return g.derivatives(setup.theta0)[1]

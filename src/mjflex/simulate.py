@@ -1,0 +1,103 @@
+"""One simulation from names and numbers: plant + controller -> trajectory, metrics, records.
+
+This is the Python face of ``mjflex simulate``::
+
+    from mjflex.simulate import RunSpec, run
+    result = run(RunSpec(controller="open-loop", plant="analytic"))
+    result.metrics["settling_time_s"], result.trajectory.theta
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mjflex.controllers import OpenLoopStep
+from mjflex.hydraulics import CylinderGeometry
+from mjflex.metrics import compute_metrics
+from mjflex.params import Params
+from mjflex.plant import check_in_stroke, make_plant
+from mjflex.rollout import SIGNALS, Trajectory, rollout
+
+__all__ = ["CONTROLLERS", "PLANTS", "RunSpec", "RunResult", "run", "record", "write_csv"]
+
+CONTROLLERS = ("open-loop",)
+PLANTS = ("mujoco", "analytic")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """What to simulate. Angles in radians; ``options`` go to the controller."""
+
+    params: Params = field(default_factory=Params)
+    controller: str = "open-loop"
+    plant: str = "mujoco"
+    theta0: float = math.radians(30.0)
+    theta_final: float = math.radians(60.0)
+    duration: float = 5.0
+    options: dict[str, Any] = field(default_factory=dict)
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first bad field."""
+        if self.controller not in CONTROLLERS:
+            raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, "
+                             f"got {self.controller!r}")
+        if self.plant not in PLANTS:
+            raise ValueError(f"plant must be one of {', '.join(PLANTS)}, got {self.plant!r}")
+        if not (self.duration > 0.0 and math.isfinite(self.duration)):
+            raise ValueError(f"duration must be > 0 s, got {self.duration:g}")
+        geom = CylinderGeometry.from_params(self.params.boom, self.params.hydraulics)
+        for name, value in (("initial angle", self.theta0), ("target angle", self.theta_final)):
+            if not math.isfinite(value):
+                raise ValueError(f"{name} must be finite, got {value}")
+            check_in_stroke(geom, value, name)
+
+
+@dataclass
+class RunResult:
+    spec: RunSpec
+    trajectory: Trajectory
+    metrics: dict[str, Any]
+
+
+def _controller(spec: RunSpec):
+    if spec.controller == "open-loop":
+        return OpenLoopStep(**spec.options)
+    raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {spec.controller!r}")
+
+
+def run(spec: RunSpec) -> RunResult:
+    """Validate ``spec``, run it, and compute the metrics."""
+    spec.validate()
+    plant = make_plant(spec.plant, spec.params)
+    traj = rollout(plant, _controller(spec), theta0=spec.theta0, theta_final=spec.theta_final,
+                   duration=spec.duration)
+    return RunResult(spec, traj, compute_metrics(traj))
+
+
+def record(result: RunResult) -> dict[str, Any]:
+    """The ``simulate --json`` object: metrics, then ``params`` (every parameter by its --set
+    name, plus controller, plant, angles, duration and the controller's gains)."""
+    traj = result.trajectory
+    params = {**traj.params, "controller": traj.controller, "plant": traj.plant,
+              "theta0_deg": math.degrees(traj.theta0),
+              "theta_final_deg": math.degrees(traj.theta_final), "duration_s": traj.duration,
+              **traj.gains}
+    return {**result.metrics, "params": params}
+
+
+def write_csv(traj: Trajectory, path: str | Path) -> None:
+    """One row per control tick: the contract's columns (SI, radians), then y and diagnostics."""
+    cols = traj.columns()
+    names = list(SIGNALS) + [k for k in cols if k not in SIGNALS]
+    data = np.column_stack([cols[k] for k in names])
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(names)
+        for row in data:
+            writer.writerow([f"{v:.10g}" for v in row])
