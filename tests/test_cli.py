@@ -116,3 +116,22 @@ def test_modes_has_chain_keys(capsys):
     data = json.loads(out)
     assert code == 0
     assert data["chain_error_pct"] == pytest.approx(0.0, abs=0.3) and data["mac"] > 0.999
+
+
+def test_simulate_backstepping_reports_lambda_and_gains(capsys):
+    code, out, err = run(capsys, "simulate", "--plant", "analytic", "--duration", "0.2",
+                         "--poles", "-8,-5+5j,-5-5j", "--json", "-")
+    assert code == 0, err
+    p = json.loads(out)["params"]
+    assert p["controller"] == "backstepping" and p["poles"] == ["-8+0j", "-5+5j", "-5-5j"]
+    assert len(p["lambda"]) == 4 and p["lambda"][1] == 1.0
+    for key in ("k", "eps", "K1", "eta1", "eta2", "spool_limit"):
+        assert key in p
+
+
+@pytest.mark.parametrize(("poles", "match"), [("1,-3+5j,-3-5j", "open left half plane"),
+                                              ("-1,-2+1j,-2+2j", "conjugate pairs"),
+                                              ("-1,x", "not a list of complex numbers")])
+def test_simulate_bad_poles(capsys, poles, match):
+    code, _, err = run(capsys, "simulate", "--poles", poles)
+    assert code == 2 and match in err and len(err.strip().splitlines()) == 1

@@ -126,6 +126,17 @@ class ArmModel:
         det = a0 * a1 - g1 * g1
         return (a1 * r0 - g1 * r1) / det, (a0 * r1 - g1 * r0) / det
 
+    def drift_and_input(self, theta: float, q1: float, theta_dot: float,
+                        q1_dot: float) -> tuple[float, float, float, float]:
+        """Acceleration parts of ẋ = f(x) + g(x) T (Eq. 23): ``(f3, f4, g3, g4)``.
+
+        (f3, f4) = −M⁻¹ [v0, v1]ᵀ and (g3, g4) = M⁻¹ [1, 0]ᵀ; f1 = θ̇, f2 = q̇1, g1 = g2 = 0.
+        """
+        a0, g1, a1 = self.mass_matrix(q1)
+        v0, v1 = self.bias(theta, q1, theta_dot, q1_dot)
+        det = a0 * a1 - g1 * g1
+        return ((-a1 * v0 + g1 * v1) / det, (-a0 * v1 + g1 * v0) / det, a1 / det, -g1 / det)
+
     def energy(self, theta: float, q1: float, theta_dot: float, q1_dot: float) -> float:
         """Mechanical energy T + V [J] (Eq. 2, corrected V)."""
         a0, g1, a1 = self.mass_matrix(q1)

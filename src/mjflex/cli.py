@@ -119,10 +119,23 @@ def _degrees(text: str) -> float:
     return value
 
 
+def _poles(text: str) -> tuple[complex, ...]:
+    try:
+        poles = tuple(complex(part.strip().replace("i", "j")) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a list of complex numbers: {text!r}") from None
+    from mjflex.controllers.surface import PoleError, check_poles
+
+    try:
+        return tuple(check_poles(poles))
+    except PoleError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def _build_simulate(p: argparse.ArgumentParser) -> None:
     from mjflex.simulate import CONTROLLERS, PLANTS
 
-    p.add_argument("--controller", choices=CONTROLLERS, default=CONTROLLERS[0])
+    p.add_argument("--controller", choices=CONTROLLERS, default="backstepping")
     p.add_argument("--plant", choices=PLANTS, default="mujoco")
     p.add_argument("--theta0", type=_degrees, default=30.0, metavar="DEG",
                    help="initial angle, degrees (default 30)")
@@ -130,6 +143,9 @@ def _build_simulate(p: argparse.ArgumentParser) -> None:
                    help="target angle, degrees (default 60)")
     p.add_argument("--duration", type=_degrees, default=5.0, metavar="S",
                    help="simulated time, seconds (default 5)")
+    p.add_argument("--poles", type=_poles, default=None, metavar="P1,P2,P3",
+                   help="sliding-surface poles, complex as -3+5j (default case A: -5,-3+5j,-3-5j;"
+                        " case B: -8,-5+5j,-5-5j)")
     p.add_argument("--spool", type=_degrees, default=None, metavar="M",
                    help="open-loop spool opening, m (default: reach the target in about 1.5 s)")
     _add_set(p)
@@ -163,9 +179,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         if args.controller != "open-loop":
             raise UsageError("--spool applies to --controller open-loop only")
         options["spool"] = args.spool
+    extra = {"poles": args.poles} if args.poles is not None else {}
     spec = RunSpec(params=params_from_args(args), controller=args.controller, plant=args.plant,
                    theta0=math.radians(args.theta0), theta_final=math.radians(args.theta_final),
-                   duration=args.duration, options=options)
+                   duration=args.duration, options=options, **extra)
     try:
         spec.validate()
     except ValueError as exc:
@@ -219,9 +236,27 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+_VALUE_OPTIONS = ("--poles", "--theta0", "--theta-final", "--spool")
+
+
+def _join_negative_values(argv: list[str]) -> list[str]:
+    """Let ``--poles -5,-3+5j,-3-5j`` (a value starting with '-') through argparse."""
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        if argv[i] in _VALUE_OPTIONS and i + 1 < len(argv) and argv[i + 1].startswith("-"):
+            out.append(f"{argv[i]}={argv[i + 1]}")
+            i += 2
+        else:
+            out.append(argv[i])
+            i += 1
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``mjflex`` console script; returns the exit status."""
     parser = build_parser()
+    argv = _join_negative_values(list(sys.argv[1:] if argv is None else argv))
     try:
         args = parser.parse_args(argv)
         if args.command is None:

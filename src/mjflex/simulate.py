@@ -17,7 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from mjflex.controllers import OpenLoopStep
+from mjflex.controllers import CASE_A, DirectSlidingMode, HybridBackstepping, OpenLoopStep
+from mjflex.controllers.surface import check_poles
 from mjflex.hydraulics import CylinderGeometry
 from mjflex.metrics import compute_metrics
 from mjflex.params import Params
@@ -26,7 +27,7 @@ from mjflex.rollout import SIGNALS, Trajectory, rollout
 
 __all__ = ["CONTROLLERS", "PLANTS", "RunSpec", "RunResult", "run", "record", "write_csv"]
 
-CONTROLLERS = ("open-loop",)
+CONTROLLERS = ("backstepping", "sliding-mode", "open-loop")
 PLANTS = ("mujoco", "analytic")
 
 
@@ -35,11 +36,12 @@ class RunSpec:
     """What to simulate. Angles in radians; ``options`` go to the controller."""
 
     params: Params = field(default_factory=Params)
-    controller: str = "open-loop"
+    controller: str = "backstepping"
     plant: str = "mujoco"
     theta0: float = math.radians(30.0)
     theta_final: float = math.radians(60.0)
     duration: float = 5.0
+    poles: tuple[complex, ...] = CASE_A
     options: dict[str, Any] = field(default_factory=dict)
 
     def validate(self) -> None:
@@ -51,6 +53,8 @@ class RunSpec:
             raise ValueError(f"plant must be one of {', '.join(PLANTS)}, got {self.plant!r}")
         if not (self.duration > 0.0 and math.isfinite(self.duration)):
             raise ValueError(f"duration must be > 0 s, got {self.duration:g}")
+        if self.controller != "open-loop":
+            check_poles(self.poles)
         geom = CylinderGeometry.from_params(self.params.boom, self.params.hydraulics)
         for name, value in (("initial angle", self.theta0), ("target angle", self.theta_final)):
             if not math.isfinite(value):
@@ -68,6 +72,10 @@ class RunResult:
 def _controller(spec: RunSpec):
     if spec.controller == "open-loop":
         return OpenLoopStep(**spec.options)
+    if spec.controller == "backstepping":
+        return HybridBackstepping(spec.poles, **spec.options)
+    if spec.controller == "sliding-mode":
+        return DirectSlidingMode(spec.poles, **spec.options)
     raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {spec.controller!r}")
 
 

@@ -1,0 +1,273 @@
+"""The paper's hybrid controller: sliding-mode virtual torque + backstepping spool law.
+
+Step 1 (Eqs. 23-34, 47): on the nominal one-mode arm (m̂_p, β̂_e), the virtual torque
+T_v = T_su + T_s with T_su = −λᵀf̂ / λᵀĝ (Eq. 30) and T_s = −k sat(s/ε) sign(λᵀĝ) (Eq. 33 with
+the ERRATA sign), s = λᵀ(x − x_d) (Eq. 25). Deviation: the boundary layer uses the smooth
+sat(u) = tanh(u) instead of Eq. 47's piecewise-linear one: backstepping differentiates T_v, and
+the kink of Eq. 47 at |s| = ε makes ∂T_v/∂x jump, which made the spool chatter (19 reversals/s
+for m_p = 600 kg on the analytic plant; 0.6/s with tanh).
+
+Step 2 (Eqs. 35-46, corrected): z = T_f − T_v and the spool
+
+    x_v = −(1/τ3) [τ2 + χ3/β̂_e + (K1 + η2) z + η1 z χ3²]                   (Eq. 43, ERRATA)
+    χ3 = τ1 + s λᵀĝ − (∂T_v/∂x)ᵀ (f̂ + ĝ T_f)
+
+Deviation: Ṫ_v is predicted with the measured torque T_f = T_v + z (Eq. 37a uses T_v + z too);
+the printed law drops the z part and leaves −(∂T_v/∂x)ᵀĝ z² to be dominated through Eq. 44.
+With T_f, ż = −s λᵀĝ − β_e (K1 + η2) z + (model errors), so on the nominal model
+V̇_a = −k |λᵀĝ| s tanh(s/ε) − β_e (K1 + η2) z² <= 0 (Eq. 45 with C = 0); η2 is still chosen
+from Eq. 44, which keeps the loop stable if that cancellation is imperfect.
+τ3 > 0 in both valve branches, so sign(x_v) = −sign(bracket) picks the g1/g2 branch of Eq. 15
+before τ3 is evaluated.
+
+What a real valve needs and the paper omits (each reported in ``gains()``): a spool travel limit,
+T_v limited to the torque the cylinder can deliver at P_s, and (in the rollout) a run that leaves
+the stroke stops as failed. ``docs/controller.md`` gives the derivation and the gain choice.
+
+References
+----------
+Li & Khajepour, J. Sound Vib. 280 (2005) 759-775, Eqs. 23-47.
+Krstić, Kanellakopoulos, Kokotović, *Nonlinear and Adaptive Control Design* (1995), Ch. 2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from mjflex.analytic import AnalyticArm, ArmModel
+from mjflex.controllers.base import Setup
+from mjflex.controllers.surface import CASE_A, check_poles, linearize, place_surface
+from mjflex.hydraulics import CylinderGeometry, chamber_volumes, orifice_factors
+from mjflex.params import HydraulicParams, Params
+from mjflex.plant import Observation
+
+__all__ = ["HybridDesign", "NominalModel", "design_hybrid", "HybridBackstepping",
+           "PAYLOAD_RANGE", "BETA_RANGE"]
+
+PAYLOAD_RANGE = (0.0, 600.0)  # kg, Table 1: the uncertainty the sliding gain must cover
+BETA_RANGE = (1.0e9, 2.0e9)  # Pa, Table 1
+NOMINAL_PAYLOAD = 400.0  # kg, m̂_p (Sec. 4)
+NOMINAL_BETA = 1.5e9  # Pa, β̂_e (Sec. 4)
+
+
+class NominalModel:
+    """The controller's model: the one-mode arm at m̂_p and the cylinder at β̂_e (hub mount)."""
+
+    def __init__(self, params: Params, payload: float = NOMINAL_PAYLOAD,
+                 beta_e: float = NOMINAL_BETA) -> None:
+        self.params = params.replace(payload=payload, beta_e=beta_e, mount="hub")
+        self.arm = ArmModel.from_params(self.params)
+        self.hyd: HydraulicParams = self.params.hydraulics
+        self.geometry = CylinderGeometry.from_params(self.params.boom, self.hyd)
+        self._analytic = AnalyticArm(self.params, arm=self.arm)
+
+    def sag(self, theta: float) -> float:
+        """Static q1 at ``theta`` (the target's sag, ERRATA 'desired state')."""
+        return self._analytic.equilibrium(theta).q1
+
+    def torque_limits(self, theta: float) -> tuple[float, float]:
+        """Torque the cylinder can deliver at ``theta``: (P_r A_bore − P_s A_rod, P_s A_bore −
+        P_r A_rod) times ∂y/∂θ."""
+        h = self.hyd
+        arm = self.geometry.derivatives(theta)[1]
+        return ((h.tank_pressure * h.area_bore - h.supply_pressure * h.area_rod) * arm,
+                (h.supply_pressure * h.area_bore - h.tank_pressure * h.area_rod) * arm)
+
+
+@dataclass(frozen=True)
+class HybridDesign:
+    """Gains and targets of the hybrid controller (all SI)."""
+
+    poles: tuple[complex, ...]
+    lam: tuple[float, float, float, float]  # [λ1, 1, λ2, λ3] (Eq. 25)
+    theta_d: float
+    q1_d: float
+    k: float  # switching gain [N·m] (Eq. 33)
+    eps: float  # boundary layer [units of s] (Eq. 47)
+    K1: float  # [1/(Pa·s)] (Eq. 43)
+    eta1: float  # [s/(Pa·(N·m)²)]
+    eta2: float  # [1/(Pa·s)] (Eq. 44)
+    spool_limit: float  # [m]
+    sliding_rate: float  # k |λᵀĝ| / ε [1/s] at the target
+    z_rate: float  # β̂ (K1 + η2) [1/s]
+    sampling_number: float  # β_max (K1 + η2) T_s (keep well below ~1.4)
+    payload_hat: float
+    beta_hat: float
+    tv_rate_torque: str = "measured"  # Ṫ_v predicted with T_f ("measured") or T_v ("printed")
+
+
+def design_hybrid(model: NominalModel, theta_d: float, poles=CASE_A, *,
+                  sliding_rate: float = 300.0, z_rate: float = 700.0, k_margin: float = 1.5,
+                  spool_limit: float = 1.0e-3, control_rate: float = 1000.0,
+                  eta1_share: float = 0.1, tv_rate_torque: str = "measured") -> HybridDesign:
+    """Design the hybrid controller for target ``theta_d`` (a pure function: poles in, gains out).
+
+    - λ by pole placement on the linearised nominal arm at (θ_d, q1_d) (:mod:`.surface`);
+    - k covers the payload range of Table 1 at the target: k = margin · max |λᵀ(f + g T_su)| /
+      |λᵀg| over m_p ∈ {0, 600} kg (the reaching condition s ṡ <= −η|s|, Eq. 34);
+    - ε from the boundary-layer rate k |λᵀĝ| / ε = ``sliding_rate``;
+    - η2 from Eq. 44: β_min η2 >= |(∂T_v/∂x)ᵀ ĝ| at the target (×1.2); K1 = z_rate / β̂ − η2;
+    - η1 so that β̂ η1 χ3² adds ``eta1_share`` of ``z_rate`` at χ3 = (static torque)·sliding_rate;
+    - the sampled z-loop must satisfy β_max (K1 + η2) T_s < 1 (else ValueError).
+
+    ``tv_rate_torque="printed"`` predicts Ṫ_v with T_v as the printed Eq. 42-43 do (the default
+    "measured" uses T_f = T_v + z, see the module docstring).
+    """
+    if tv_rate_torque not in ("measured", "printed"):
+        raise ValueError(f"tv_rate_torque must be measured or printed, got {tv_rate_torque!r}")
+    p = check_poles(poles)
+    if not (sliding_rate > 0 and z_rate > 0 and k_margin >= 1 and spool_limit > 0):
+        raise ValueError("sliding_rate, z_rate, spool_limit must be > 0 and k_margin >= 1")
+    q1_d = model.sag(theta_d)
+    a, b = linearize(model.arm, theta_d, q1_d)
+    lam = place_surface(a, b, p)
+    x_d = np.array([theta_d, q1_d, 0.0, 0.0])
+    lg_hat = float(lam @ b)
+    t_su = -_lam_f(model.arm, lam, x_d) / lg_hat
+    worst = 0.0
+    for m_p in PAYLOAD_RANGE:
+        true = ArmModel.from_params(model.params.replace(payload=m_p))
+        f3, f4, g3, g4 = true.drift_and_input(*x_d)
+        lg = lam[2] * g3 + lam[3] * g4
+        worst = max(worst, abs(lam[2] * f3 + lam[3] * f4 + lg * t_su) / abs(lg))
+    k = k_margin * worst
+    eps = k * abs(lg_hat) / sliding_rate
+    provisional = HybridDesign(tuple(p), tuple(lam), theta_d, q1_d, k, eps, 0.0, 0.0, 0.0,
+                               spool_limit, sliding_rate, z_rate, 0.0, model.params.boom.payload,
+                               model.hyd.beta_e)
+    grad = _virtual_gradient(model, provisional, x_d)
+    cross = abs(float(grad @ np.array([0.0, 0.0, b[2], b[3]])))
+    eta2 = 1.2 * cross / BETA_RANGE[0]
+    K1 = z_rate / model.hyd.beta_e - eta2
+    if K1 <= 0.0:
+        raise ValueError(f"z_rate {z_rate:g}/s is too slow for Eq. 44 (needs β̂ η2 = "
+                         f"{model.hyd.beta_e * eta2:.3g}/s); raise z_rate")
+    sampling = BETA_RANGE[1] * (K1 + eta2) / control_rate
+    if sampling >= 1.0:
+        raise ValueError(f"z-loop too fast for {control_rate:g} Hz sampling: β_max (K1 + η2) T_s "
+                         f"= {sampling:.3g} (keep < 1)")
+    static = abs(t_su)
+    eta1 = eta1_share * z_rate / (model.hyd.beta_e * (static * sliding_rate) ** 2)
+    return HybridDesign(tuple(p), tuple(float(v) for v in lam), theta_d, q1_d, float(k),
+                        float(eps), float(K1), float(eta1), float(eta2), spool_limit,
+                        sliding_rate, z_rate, float(sampling), model.params.boom.payload,
+                        model.hyd.beta_e, tv_rate_torque)
+
+
+def _lam_f(arm: ArmModel, lam: np.ndarray, x: np.ndarray) -> float:
+    f3, f4, _, _ = arm.drift_and_input(*x)
+    return lam[0] * x[2] + lam[1] * x[3] + lam[2] * f3 + lam[3] * f4
+
+
+def virtual_torque(model: NominalModel, design: HybridDesign,
+                   x: np.ndarray | tuple) -> tuple[float, float, float]:
+    """``(T_v, s, λᵀĝ)`` at state ``x`` (Eqs. 25, 26, 30, 33, 47), T_v within the cylinder's
+    torque range at P_s."""
+    lam = design.lam
+    theta, q1, thd, q1d = x
+    f3, f4, g3, g4 = model.arm.drift_and_input(theta, q1, thd, q1d)
+    lg = lam[2] * g3 + lam[3] * g4
+    s = (lam[0] * (theta - design.theta_d) + (q1 - design.q1_d) + lam[2] * thd + lam[3] * q1d)
+    t_su = -(lam[0] * thd + q1d + lam[2] * f3 + lam[3] * f4) / lg
+    t_s = -design.k * math.tanh(s / design.eps) * math.copysign(1.0, lg)
+    lo, hi = model.torque_limits(theta)
+    return max(lo, min(hi, t_su + t_s)), s, lg
+
+
+_FD_STEP = np.array([1e-6, 1e-8, 1e-6, 1e-6])  # rad, modal, rad/s, modal/s
+
+
+def _virtual_gradient(model: NominalModel, design: HybridDesign, x: np.ndarray) -> np.ndarray:
+    """∂T_v/∂x by central differences (steps ``_FD_STEP``; checked in the tests against
+    Richardson-extrapolated differences)."""
+    grad = np.zeros(4)
+    for j in range(4):
+        dx = np.zeros(4)
+        dx[j] = _FD_STEP[j]
+        grad[j] = (virtual_torque(model, design, x + dx)[0]
+                   - virtual_torque(model, design, x - dx)[0]) / (2 * _FD_STEP[j])
+    return grad
+
+
+class HybridBackstepping:
+    """The hybrid sliding-mode + backstepping controller (Fig. 3) on the nominal model.
+
+    ``reset`` designs the gains for the run's target (:func:`design_hybrid`); each call maps the
+    state (θ, q1, θ̇, q̇1) and the measured pressures to a spool position.
+    """
+
+    name = "backstepping"
+
+    def __init__(self, poles=CASE_A, *, payload_hat: float = NOMINAL_PAYLOAD,
+                 beta_hat: float = NOMINAL_BETA, **design_options: Any) -> None:
+        self.poles = tuple(check_poles(poles))
+        self.payload_hat = payload_hat
+        self.beta_hat = beta_hat
+        self.design_options = design_options
+        self.design: HybridDesign | None = None
+        self.model: NominalModel | None = None
+        self.diagnostics: dict[str, float] = {}
+
+    def reset(self, setup: Setup) -> None:
+        self.model = NominalModel(setup.params, self.payload_hat, self.beta_hat)
+        self.design = design_hybrid(self.model, setup.theta_final, self.poles,
+                                    control_rate=setup.params.sim.control_rate,
+                                    **self.design_options)
+        self.diagnostics = {}
+
+    def state(self, obs: Observation) -> np.ndarray:
+        """The mechanical state the controller uses (raw plant states here)."""
+        return np.array([obs.theta, obs.q1, obs.theta_dot, obs.q1_dot])
+
+    def __call__(self, obs: Observation) -> float:
+        model, d = self.model, self.design
+        assert model is not None and d is not None, "reset() first"
+        x = self.state(obs)
+        spool, diag = spool_law(model, d, x, obs.p1, obs.p2)
+        self.diagnostics = diag
+        return spool
+
+    def gains(self) -> dict[str, Any]:
+        d = self.design
+        if d is None:
+            return {"poles": [str(p) for p in self.poles]}
+        out = {k: v for k, v in asdict(d).items() if k not in ("poles", "lam")}
+        out["poles"] = [f"{p.real:g}{p.imag:+g}j" for p in d.poles]
+        out["lambda"] = list(d.lam)
+        out["desired_state"] = "static sag at theta_d (q1_d), zero rates"
+        out["torque_limit"] = "T_v within the cylinder torque at P_s"
+        return out
+
+
+def spool_law(model: NominalModel, d: HybridDesign, x: np.ndarray, p1: float,
+              p2: float) -> tuple[float, dict[str, float]]:
+    """The backstepping spool x_v (Eq. 43, corrected) and the signals behind it."""
+    h = model.hyd
+    theta, _, thd, _ = x
+    t_v, s, lg = virtual_torque(model, d, x)
+    grad = _virtual_gradient(model, d, x)
+    y, y_t, y_tt, _ = model.geometry.derivatives(theta)
+    force = p1 * h.area_bore - p2 * h.area_rod
+    t_f = force * y_t
+    z = t_f - t_v
+    f3, f4, g3, g4 = model.arm.drift_and_input(*x)
+    torque = t_f if d.tv_rate_torque == "measured" else t_v
+    xdot = (x[2], x[3], f3 + g3 * torque, f4 + g4 * torque)  # nominal ẋ (module docstring)
+    v1, v2 = chamber_volumes(y, h.area_bore, h.area_rod, model.geometry.y_min,
+                             model.geometry.y_max, h.dead_volume)
+    leak = h.leakage * (p1 - p2)
+    tau1 = y_tt * thd * force
+    tau2 = -y_t * (h.area_bore / v1 * (h.area_bore * y_t * thd + leak)
+                   + h.area_rod / v2 * (h.area_rod * y_t * thd + leak))
+    chi3 = tau1 + s * lg - float(grad @ xdot)
+    bracket = tau2 + chi3 / h.beta_e + (d.K1 + d.eta2) * z + d.eta1 * z * chi3 * chi3
+    direction = -1.0 if bracket > 0.0 else 1.0
+    g1, g2 = orifice_factors(p1, p2, direction, h.supply_pressure, h.tank_pressure)
+    tau3 = y_t * (h.area_bore / v1 * h.flow_gain * g1 + h.area_rod / v2 * h.flow_gain * g2)
+    spool = -bracket / tau3 if tau3 > 0.0 else direction * d.spool_limit
+    spool = max(-d.spool_limit, min(d.spool_limit, spool))
+    return spool, {"T_v": t_v, "s": s, "z": z, "T_f": t_f}

@@ -1,0 +1,161 @@
+"""Direct sliding-mode baseline (Fig. 7): the spool is the sliding controller's output.
+
+s = λᵀ(x − x_d) (the paper's surface, same pole placement) has relative degree 2 with respect
+to the spool (spool -> pressures -> torque -> ṡ), so x_v = −K sat(s/ε) on s alone barely
+stabilises anything (ERRATA). The conventional hydraulic remedy is a surface of relative degree
+one that carries the load pressure: σ = ṡ + c s, with ṡ = λ1 θ̇ + q̇1 + λᵀ(f̂ + ĝ T_f) from the
+nominal model and the torque T_f measured from the chamber pressures. The law is the textbook
+one, equivalent control plus a switching term with the boundary layer of Eq. 47:
+
+    x_v = x_eq − K sat(σ / φ) sign(λᵀĝ),    x_eq: σ̇ = 0 on the nominal model
+
+with σ̇ = λ1 θ̈ + q̈1 + ∇h·ẋ + λᵀĝ (τ1 + β̂ τ2 + β̂ τ3 x_v) + c ṡ, h(x) = λᵀ(f̂ + ĝ T_f) (∇h by
+central differences), τ1..τ3 of Eq. 38. ∂σ̇/∂x_v = λᵀĝ β_e τ3 with τ3 > 0. On σ = 0, s decays
+at rate c; inside the boundary layer σ decays at K |λᵀĝ| β̂ τ3 / φ (``sigma_rate``).
+
+Fairness: the same model knowledge, surface and pole placement as the hybrid controller, and the
+same two time scales (c = the hybrid's boundary-layer rate, ``sigma_rate`` = its z-loop rate).
+What differs is the structure: one sliding loop whose output is the spool, no backstepping.
+``equivalent_control=False`` leaves only the switching term (what Fig. 7 literally shows); with
+the same φ it is a proportional spool law on σ whose position gain (∝ λ1) is far too weak: on
+the analytic plant (case A, c = 300/s, σ rate 700/s) it is still 4.1° short after 5 s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from mjflex.controllers.backstepping import NOMINAL_BETA, NOMINAL_PAYLOAD, NominalModel
+from mjflex.controllers.base import Setup
+from mjflex.controllers.surface import CASE_A, check_poles, linearize, place_surface
+from mjflex.hydraulics import chamber_volumes, orifice_factors
+from mjflex.plant import Observation
+
+__all__ = ["DirectSMCDesign", "design_direct_smc", "DirectSlidingMode"]
+
+
+@dataclass(frozen=True)
+class DirectSMCDesign:
+    poles: tuple[complex, ...]
+    lam: tuple[float, float, float, float]
+    theta_d: float
+    q1_d: float
+    c: float  # [1/s] surface rate of σ = ṡ + c s
+    K: float  # [m] switching amplitude of the spool
+    phi: float  # boundary layer of σ
+    sigma_rate: float  # [1/s] at the target
+    spool_limit: float  # [m] valve travel
+    equivalent_control: bool  # False: the bare switching law x_v = −K sat(σ/φ) sign(λᵀĝ)
+
+
+def design_direct_smc(model: NominalModel, theta_d: float, poles=CASE_A, *, c: float = 300.0,
+                      sigma_rate: float = 700.0, spool_gain: float = 1.0e-5,
+                      spool_limit: float = 1.0e-3,
+                      equivalent_control: bool = True) -> DirectSMCDesign:
+    """Surface by the same pole placement as the hybrid controller; φ from ``sigma_rate`` at the
+    target's holding pressures (τ3 there)."""
+    p = check_poles(poles)
+    if not (c > 0 and sigma_rate > 0 and spool_gain > 0):
+        raise ValueError("c, sigma_rate and spool_gain must be > 0")
+    q1_d = model.sag(theta_d)
+    a, b = linearize(model.arm, theta_d, q1_d)
+    lam = place_surface(a, b, p)
+    h = model.hyd
+    eq = model._analytic.equilibrium(theta_d)
+    tau3 = _tau3(model, theta_d, eq.p1, eq.p2, 1.0)
+    phi = spool_gain * abs(lam @ b) * h.beta_e * tau3 / sigma_rate
+    return DirectSMCDesign(tuple(p), tuple(float(v) for v in lam), theta_d, q1_d, c, spool_gain,
+                           float(phi), sigma_rate, spool_limit, bool(equivalent_control))
+
+
+_FD_STEP = np.array([1e-6, 1e-8, 1e-6, 1e-6])
+
+
+def _h(model: NominalModel, lam, x: np.ndarray, torque: float) -> float:
+    f3, f4, g3, g4 = model.arm.drift_and_input(*x)
+    return lam[2] * (f3 + g3 * torque) + lam[3] * (f4 + g4 * torque)
+
+
+def _tau3(model: NominalModel, theta: float, p1: float, p2: float, direction: float) -> float:
+    h = model.hyd
+    y, y_t, _, _ = model.geometry.derivatives(theta)
+    v1, v2 = chamber_volumes(y, h.area_bore, h.area_rod, model.geometry.y_min,
+                             model.geometry.y_max, h.dead_volume)
+    g1, g2 = orifice_factors(p1, p2, direction, h.supply_pressure, h.tank_pressure)
+    return y_t * h.flow_gain * (h.area_bore / v1 * g1 + h.area_rod / v2 * g2)
+
+
+class DirectSlidingMode:
+    """Conventional sliding-mode spool law on σ = ṡ + c s (see module docstring)."""
+
+    name = "sliding-mode"
+
+    def __init__(self, poles=CASE_A, *, payload_hat: float = NOMINAL_PAYLOAD,
+                 beta_hat: float = NOMINAL_BETA, **design_options: Any) -> None:
+        self.poles = tuple(check_poles(poles))
+        self.payload_hat = payload_hat
+        self.beta_hat = beta_hat
+        self.design_options = design_options
+        self.design: DirectSMCDesign | None = None
+        self.model: NominalModel | None = None
+        self.diagnostics: dict[str, float] = {}
+
+    def reset(self, setup: Setup) -> None:
+        self.model = NominalModel(setup.params, self.payload_hat, self.beta_hat)
+        self.design = design_direct_smc(self.model, setup.theta_final, self.poles,
+                                        **self.design_options)
+
+    def state(self, obs: Observation) -> np.ndarray:
+        return np.array([obs.theta, obs.q1, obs.theta_dot, obs.q1_dot])
+
+    def __call__(self, obs: Observation) -> float:
+        model, d = self.model, self.design
+        assert model is not None and d is not None, "reset() first"
+        lam = d.lam
+        x = self.state(obs)
+        h = model.hyd
+        p1, p2 = obs.p1, obs.p2
+        y, y_t, y_tt, _ = model.geometry.derivatives(x[0])
+        force = p1 * h.area_bore - p2 * h.area_rod
+        t_f = force * y_t
+        f3, f4, g3, g4 = model.arm.drift_and_input(*x)
+        a3, a4 = f3 + g3 * t_f, f4 + g4 * t_f
+        s = lam[0] * (x[0] - d.theta_d) + (x[1] - d.q1_d) + lam[2] * x[2] + lam[3] * x[3]
+        s_dot = lam[0] * x[2] + x[3] + lam[2] * a3 + lam[3] * a4
+        sigma = s_dot + d.c * s
+        lg = lam[2] * g3 + lam[3] * g4
+        xdot = np.array([x[2], x[3], a3, a4])
+        grad = np.zeros(4)
+        for j in range(4):
+            dx = np.zeros(4)
+            dx[j] = _FD_STEP[j]
+            grad[j] = (_h(model, lam, x + dx, t_f) - _h(model, lam, x - dx, t_f)) / (2 * dx[j])
+        v1, v2 = chamber_volumes(y, h.area_bore, h.area_rod, model.geometry.y_min,
+                                 model.geometry.y_max, h.dead_volume)
+        leak = h.leakage * (p1 - p2)
+        tau1 = y_tt * x[2] * force
+        tau2 = -y_t * (h.area_bore / v1 * (h.area_bore * y_t * x[2] + leak)
+                       + h.area_rod / v2 * (h.area_rod * y_t * x[2] + leak))
+        rest = lam[0] * a3 + a4 + float(grad @ xdot) + lg * (tau1 + h.beta_e * tau2) + d.c * s_dot
+        switch = -d.K * max(-1.0, min(1.0, sigma / d.phi)) * math.copysign(1.0, lg)
+        # x_eq from σ̇ = 0; its valve branch follows its sign (τ3 > 0 either way)
+        direction = 1.0 if -rest / lg + switch >= 0.0 else -1.0
+        tau3 = _tau3(model, x[0], p1, p2, direction)
+        x_eq = -rest / (lg * h.beta_e * tau3) if tau3 > 0.0 and d.equivalent_control else 0.0
+        spool = max(-d.spool_limit, min(d.spool_limit, x_eq + switch))
+        self.diagnostics = {"s": s, "sigma": sigma, "T_f": t_f}
+        return spool
+
+    def gains(self) -> dict[str, Any]:
+        d = self.design
+        if d is None:
+            return {"poles": [str(p) for p in self.poles]}
+        out = {k: v for k, v in asdict(d).items() if k not in ("poles", "lam")}
+        out["poles"] = [f"{p.real:g}{p.imag:+g}j" for p in d.poles]
+        out["lambda"] = list(d.lam)
+        out["surface"] = "sigma = s_dot + c s (relative degree 1 in the spool)"
+        return out

@@ -1,0 +1,254 @@
+"""Controllers on the analytic one-mode plant (the paper's own model): 30° -> 60°, 5 s, P_s as
+printed. Each tolerance below is the acceptance of issue 4; the measured value is in the
+comment next to it."""
+
+import math
+
+import numpy as np
+import pytest
+
+from mjflex.analytic import AnalyticArm
+from mjflex.controllers import (
+    CASE_A,
+    CASE_B,
+    DirectSlidingMode,
+    HybridBackstepping,
+    NominalModel,
+    PoleError,
+    design_hybrid,
+)
+from mjflex.controllers.backstepping import _virtual_gradient, spool_law, virtual_torque
+from mjflex.controllers.surface import check_poles, linearize, place_surface, sliding_poles
+from mjflex.hydraulics import HydraulicCylinder
+from mjflex.metrics import compute_metrics
+from mjflex.params import Params
+from mjflex.plant import AnalyticPlant
+from mjflex.rollout import rollout
+
+TH0, THF = math.radians(30), math.radians(60)
+
+
+# --- pole placement ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("poles", [CASE_A, CASE_B, (-2.0, -4.0, -7.0)], ids=["A", "B", "real"])
+@pytest.mark.parametrize("theta_deg", [45.0, 60.0])
+def test_surface_dynamics_have_the_requested_poles(poles, theta_deg):
+    model = NominalModel(Params())
+    th = math.radians(theta_deg)
+    a, b = linearize(model.arm, th, model.sag(th))
+    lam = place_surface(a, b, poles)
+    assert lam[1] == 1.0
+    got = np.sort_complex(sliding_poles(a, b, lam))
+    np.testing.assert_allclose(got, np.sort_complex(np.asarray(poles, complex)), rtol=1e-6)
+
+
+@pytest.mark.parametrize(("poles", "match"), [
+    ((1.0, -3 + 5j, -3 - 5j), "open left half plane"),
+    ((0.0, -3 + 5j, -3 - 5j), "open left half plane"),
+    ((-5.0, -3 + 5j, -3 + 4j), "conjugate pairs"),
+    ((-5.0, -3.0), "exactly 3 poles"),
+    ((-5.0, float("nan"), -1.0), "finite"),
+])
+def test_bad_poles_are_rejected(poles, match):
+    with pytest.raises(PoleError, match=match):
+        check_poles(poles)
+
+
+# --- the control law --------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def design():
+    model = NominalModel(Params())
+    return model, design_hybrid(model, THF, CASE_A)
+
+
+def test_virtual_torque_gradient_matches_richardson_differences(design):
+    """The controller's ∂T_v/∂x (central differences) against Richardson-extrapolated central
+    differences at 10x larger steps (error O(h⁴)); rel 1e-4 of the gradient's size."""
+    model, d = design
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        x = np.array([THF + rng.uniform(-0.05, 0.05), d.q1_d + rng.uniform(-1e-3, 1e-3),
+                      rng.uniform(-0.2, 0.2), rng.uniform(-0.05, 0.05)])
+        grad = _virtual_gradient(model, d, x)
+        ref = np.zeros(4)
+        for j, h in enumerate([1e-5, 1e-7, 1e-5, 1e-5]):
+            def tv(step, j=j, x=x):
+                dx = np.zeros(4)
+                dx[j] = step
+                return virtual_torque(model, d, x + dx)[0]
+            d1 = (tv(h) - tv(-h)) / (2 * h)
+            d2 = (tv(h / 2) - tv(-h / 2)) / h
+            ref[j] = (4 * d2 - d1) / 3
+        np.testing.assert_allclose(grad, ref, rtol=1e-4, atol=1e-4 * np.max(np.abs(ref)))
+
+
+def test_spool_branch_is_sign_consistent_and_gives_the_commanded_torque_rate(design):
+    """For states either side of the target, the spool's sign selects the valve branch whose τ3
+    the law used: feeding x_v back through the cylinder model (Eqs. 14-19) must give
+    Ṫ_f = Ṫ_v,nominal − s λᵀĝ − β̂ (K1 + η2) z − β̂ η1 χ3² z, i.e. the bracket of Eq. 43 is met."""
+    model, d = design
+    cyl = HydraulicCylinder(model.hyd, model.geometry)
+    rng = np.random.default_rng(5)
+    signs = set()
+    for _ in range(20):
+        x = np.array([THF + rng.uniform(-0.1, 0.1), d.q1_d, rng.uniform(-0.2, 0.2), 0.0])
+        eq = AnalyticArm(model.params).equilibrium(x[0])
+        dp = rng.uniform(-3e7, 3e7)
+        p1, p2 = eq.p1 + dp, eq.p2 - dp
+        spool, diag = spool_law(model, d, x, p1, p2)
+        if abs(spool) >= d.spool_limit:
+            continue
+        signs.add(np.sign(spool))
+        y, y_t, y_tt, _ = model.geometry.derivatives(x[0])
+        dp1, dp2 = cyl.derivatives((p1, p2), spool, y, y_t * x[2])
+        tf_dot = (model.hyd.area_bore * dp1 - model.hyd.area_rod * dp2) * y_t \
+            + cyl.force((p1, p2)) * y_tt * x[2]
+        # the law's target rate, rebuilt from its pieces
+        grad = _virtual_gradient(model, d, x)
+        f3, f4, g3, g4 = model.arm.drift_and_input(*x)
+        t_f = diag["T_f"]
+        tv_dot = grad @ np.array([x[2], x[3], f3 + g3 * t_f, f4 + g4 * t_f])
+        lg = d.lam[2] * g3 + d.lam[3] * g4
+        chi3 = y_tt * x[2] * cyl.force((p1, p2)) + diag["s"] * lg - tv_dot
+        z = diag["z"]
+        beta = model.hyd.beta_e
+        target = tv_dot - diag["s"] * lg - beta * (d.K1 + d.eta2) * z - beta * d.eta1 * chi3**2 * z
+        assert tf_dot == pytest.approx(target, rel=1e-9, abs=1e-6 * abs(tv_dot) + 1.0)
+    assert signs == {-1.0, 1.0}  # both branches exercised
+
+
+def test_design_respects_eq44_and_sampling(design):
+    _, d = design
+    assert d.eta2 * 1e9 >= 0.0 and d.K1 > 0 and d.eta1 > 0
+    assert d.sampling_number < 1.0  # β_max (K1 + η2) T_s, the ZOH limit is ~1.4-2
+    assert d.sliding_rate == pytest.approx(d.k * 5.6256e-4 / d.eps, rel=1e-3)
+
+
+# --- closed-loop runs -------------------------------------------------------------------------
+
+CASES = {
+    "A": ({}, CASE_A),
+    "B": ({}, CASE_B),
+    "mp0": ({"payload": 0.0}, CASE_A),
+    "mp600": ({"payload": 600.0}, CASE_A),
+    "beta1e9": ({"beta_e": 1e9}, CASE_A),
+    "beta2e9": ({"beta_e": 2e9}, CASE_A),
+}
+
+
+@pytest.fixture(scope="module")
+def hybrid_runs():
+    out = {}
+    for name, (over, poles) in CASES.items():
+        ctrl = HybridBackstepping(poles)
+        traj = rollout(AnalyticPlant(Params().replace(**over)), ctrl, theta0=TH0, theta_final=THF,
+                       duration=5.0)
+        out[name] = (traj, compute_metrics(traj), ctrl)
+    return out
+
+
+def test_case_a_nominal(hybrid_runs):
+    _, m, _ = hybrid_runs["A"]
+    assert m["settling_time_s"] < 1.5  # measured 1.17 s
+    assert m["overshoot_pct"] < 8.0  # measured 5.4 %
+
+
+def test_case_b_is_faster_with_more_torque(hybrid_runs):
+    _, ma, _ = hybrid_runs["A"]
+    _, mb, _ = hybrid_runs["B"]
+    assert mb["settling_time_s"] < 0.9  # measured 0.69 s
+    assert mb["settling_time_s"] < ma["settling_time_s"]
+    assert mb["peak_torque_nm"] > ma["peak_torque_nm"]  # measured 474 vs 332 kN·m
+
+
+@pytest.mark.parametrize("name", ["mp0", "mp600", "beta1e9", "beta2e9"])
+def test_robust_to_payload_and_bulk_modulus(hybrid_runs, name):
+    # measured: mp0 1.47 s, mp600 1.75 s, β 1e9 1.17 s, β 2e9 1.17 s
+    _, m, _ = hybrid_runs[name]
+    assert m["settling_time_s"] is not None and m["settling_time_s"] < 3.0
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_no_spool_chatter(hybrid_runs, name):
+    # measured <= 1.2 reversals/s for every case
+    assert hybrid_runs[name][1]["spool_reversals_per_s"] <= 5.0
+
+
+def test_lyapunov_function_decreases_outside_the_residual_set(hybrid_runs):
+    """V_a = ½s² + ½z² (Eq. 39) on the nominal run decreases at every tick where |z| exceeds the
+    sampled loop's residual z_res = max|Δ²T_v| / (z_rate T_s): per tick the zero-order hold
+    cannot follow T_v's curvature by up to max|Δ²T_v|, and the z-loop removes the fraction
+    z_rate T_s of z (Eq. 45 with C = 0 on the nominal model, plus sampling)."""
+    traj, _, ctrl = hybrid_runs["A"]
+    s, z, tv = traj.s, traj.z, traj.T_v
+    va = 0.5 * s**2 + 0.5 * z**2
+    z_res = np.max(np.abs(np.diff(tv, 2))) / (ctrl.design.z_rate / 1000.0)
+    outside = np.abs(z[:-1]) > z_res
+    assert np.count_nonzero(outside) >= 10  # the reaching transient (measured 25 ticks)
+    assert np.all(np.diff(va)[outside] < 0.0)
+
+
+def test_lyapunov_derivative_is_eq45_at_every_tick(hybrid_runs):
+    """At each tick of the nominal run, with the spool the law chose, the plant's own derivative
+    gives V̇_a = s ṡ + z ż = −k |λᵀĝ| s tanh(s/ε) − β̂ (K1 + η2 + η1 χ3²) z² (Eq. 45 on the
+    nominal model, C = 0): the law's algebra (Eqs. 38-43 as corrected) checked state by state.
+    Tolerance rel 1e-6 of the largest term (finite-difference ∂T_v/∂x)."""
+    traj, _, ctrl = hybrid_runs["A"]
+    model, d = ctrl.model, ctrl.design
+    arm = AnalyticArm(Params())  # the nominal model itself (the plant adds 0.05 % damping)
+    lam = np.array(d.lam)
+    for k in range(0, traj.t.size - 1, 97):
+        state = (traj.theta[k], traj.q1[k], traj.theta_dot[k], traj.q1_dot[k], traj.p1[k],
+                 traj.p2[k])
+        x = np.array(state[:4])
+        spool, diag = spool_law(model, d, x, state[4], state[5])
+        rates = arm.rhs(state, spool)
+        xdot = np.array(rates[:4])
+        y, y_t, y_tt, _ = model.geometry.derivatives(x[0])
+        h = model.hyd
+        tf_dot = (h.area_bore * rates[4] - h.area_rod * rates[5]) * y_t \
+            + (state[4] * h.area_bore - state[5] * h.area_rod) * y_tt * x[2]
+        tv_dot = _virtual_gradient(model, d, x) @ xdot
+        s, z = diag["s"], diag["z"]
+        va_dot = s * (lam @ xdot) + z * (tf_dot - tv_dot)
+        _, _, g3, g4 = model.arm.drift_and_input(*x)
+        lg = lam[2] * g3 + lam[3] * g4
+        chi3 = y_tt * x[2] * (state[4] * h.area_bore - state[5] * h.area_rod) + s * lg \
+            - _virtual_gradient(model, d, x) @ np.array(
+                [x[2], x[3], *model.arm.drift_and_input(*x)[:2]]) \
+            - _virtual_gradient(model, d, x) @ np.array([0, 0, g3, g4]) * diag["T_f"]
+        formula = (-d.k * abs(lg) * s * math.tanh(s / d.eps)
+                   - h.beta_e * (d.K1 + d.eta2 + d.eta1 * chi3**2) * z**2)
+        scale = max(abs(formula), d.k * abs(lg) * abs(s), h.beta_e * (d.K1 + d.eta2) * z * z)
+        assert va_dot == pytest.approx(formula, abs=1e-6 * scale + 1e-12), k
+        assert va_dot <= 1e-6 * scale
+
+
+def test_gains_are_reported(hybrid_runs):
+    g = hybrid_runs["A"][2].gains()
+    for key in ("lambda", "k", "eps", "K1", "eta1", "eta2", "spool_limit", "poles",
+                "sampling_number", "payload_hat", "beta_hat"):
+        assert key in g
+    assert len(g["lambda"]) == 4 and g["lambda"][1] == 1.0
+
+
+# --- direct sliding mode ----------------------------------------------------------------------
+
+@pytest.mark.parametrize("name", ["A", "mp0", "mp600"])
+def test_direct_smc_with_equivalent_control_settles(name):
+    over, poles = CASES[name]
+    traj = rollout(AnalyticPlant(Params().replace(**over)), DirectSlidingMode(poles), theta0=TH0,
+                   theta_final=THF, duration=5.0)
+    m = compute_metrics(traj)
+    # measured: A 1.16 s, mp0 1.37 s, mp600 1.73 s; reversals <= 1.2/s
+    assert m["settling_time_s"] is not None and m["settling_time_s"] < 2.5
+    assert m["spool_reversals_per_s"] <= 5.0
+
+
+def test_direct_smc_switching_alone_does_not_settle():
+    # ERRATA: without the equivalent control the relative-degree problem shows (4.1° short).
+    traj = rollout(AnalyticPlant(Params()), DirectSlidingMode(equivalent_control=False),
+                   theta0=TH0, theta_final=THF, duration=5.0)
+    m = compute_metrics(traj)
+    assert m["settling_time_s"] is None and m["final_error_deg"] < -1.0
