@@ -135,3 +135,14 @@ def test_simulate_backstepping_reports_lambda_and_gains(capsys):
 def test_simulate_bad_poles(capsys, poles, match):
     code, _, err = run(capsys, "simulate", "--poles", poles)
     assert code == 2 and match in err and len(err.strip().splitlines()) == 1
+
+
+def test_simulate_observer_flags(capsys):
+    code, out, err = run(capsys, "simulate", "--duration", "0.1", "--observer", "off",
+                         "--identify", "on", "--json", "-")
+    assert code == 0, err
+    p = json.loads(out)["params"]
+    assert p["observer"] is False and p["identify"] is True
+    assert p["payload_used_kg"] == pytest.approx(400.0, abs=0.5) and "EI_scale" in p
+    code, _, err = run(capsys, "simulate", "--controller", "open-loop", "--observer", "on")
+    assert code == 2 and "closed-loop controllers only" in err

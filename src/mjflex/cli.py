@@ -146,6 +146,11 @@ def _build_simulate(p: argparse.ArgumentParser) -> None:
     p.add_argument("--poles", type=_poles, default=None, metavar="P1,P2,P3",
                    help="sliding-surface poles, complex as -3+5j (default case A: -5,-3+5j,-3-5j;"
                         " case B: -8,-5+5j,-5-5j)")
+    p.add_argument("--observer", choices=("on", "off"), default=None,
+                   help="state observer on the crane's sensors (default: on for the MuJoCo "
+                        "plant, off for the analytic plant)")
+    p.add_argument("--identify", choices=("on", "off"), default=None,
+                   help="payload identification + EI calibration at rest (default as --observer)")
     p.add_argument("--spool", type=_degrees, default=None, metavar="M",
                    help="open-loop spool opening, m (default: reach the target in about 1.5 s)")
     _add_set(p)
@@ -179,7 +184,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         if args.controller != "open-loop":
             raise UsageError("--spool applies to --controller open-loop only")
         options["spool"] = args.spool
-    extra = {"poles": args.poles} if args.poles is not None else {}
+    extra: dict[str, Any] = {"poles": args.poles} if args.poles is not None else {}
+    for flag in ("observer", "identify"):
+        value = getattr(args, flag)
+        if value is not None:
+            if args.controller == "open-loop":
+                raise UsageError(f"--{flag} applies to the closed-loop controllers only")
+            extra[flag] = value == "on"
     spec = RunSpec(params=params_from_args(args), controller=args.controller, plant=args.plant,
                    theta0=math.radians(args.theta0), theta_final=math.radians(args.theta_final),
                    duration=args.duration, options=options, **extra)

@@ -138,10 +138,22 @@ class SimParams:
 
     timestep: float = _f(1.0e-4, "s", "addition: physics step (semi-implicit Euler)")
     control_rate: float = _f(1000.0, "Hz", "addition: controller rate, zero-order hold")
+    sensor_noise: float = _f(
+        0.0, "-", "addition: noise scale; 1 = σ 1e-4 rad (θ), 1 mm (tip), 0.1 MPa (pressures)")
+    sensor_resolution: float = _f(
+        0.0, "-", "addition: quantisation scale; 1 = 2π/2^16 rad, 0.1 mm, P_s/2^16")
+    seed: int = _f(0, "-", "addition: seed of the sensor noise")
+    identify_window: float = _f(
+        0.2, "s", "addition: rest before the move over which the payload is identified")
 
     def __post_init__(self) -> None:
         _check("timestep", self.timestep, "s", low=0.0, strict=True, high=0.01)
         _check("control_rate", self.control_rate, "Hz", low=0.0, strict=True)
+        _check("sensor_noise", self.sensor_noise, "", low=0.0)
+        _check("sensor_resolution", self.sensor_resolution, "", low=0.0)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ParamError(f"seed must be an integer >= 0, got {self.seed!r}")
+        _check("identify_window", self.identify_window, "s", low=0.0, high=60.0)
         ratio = 1.0 / (self.control_rate * self.timestep)
         if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6 * ratio:
             raise ParamError(

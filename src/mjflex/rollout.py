@@ -11,6 +11,7 @@ import numpy as np
 
 from mjflex.controllers.base import Controller, Setup
 from mjflex.plant import Observation, Plant, SimulationError
+from mjflex.sensors import SensorModel
 
 __all__ = ["Trajectory", "rollout", "SIGNALS"]
 
@@ -61,9 +62,11 @@ def rollout(plant: Plant, controller: Controller, *, theta0: float, theta_final:
             duration: float, raise_on_failure: bool = False) -> Trajectory:
     """Run ``controller`` on ``plant`` from rest at ``theta0`` for ``duration`` seconds.
 
-    The controller is called once per control tick (``control_rate``), its spool held (zero-order
-    hold) over the tick's physics steps. A diverging run or one that leaves the cylinder stroke
-    stops early: the trajectory is cut there and ``failure`` holds the message (or, with
+    The controller is called once per control tick (``control_rate``) with what the sensors
+    read (:class:`~mjflex.sensors.SensorModel`), its spool held (zero-order hold) over the
+    tick's physics steps; the trajectory records the true state. A diverging run or one that
+    leaves the cylinder stroke stops early: the trajectory is cut there and ``failure`` holds
+    the message (or, with
     ``raise_on_failure``, the :class:`~mjflex.plant.SimulationError` propagates).
     """
     if not (duration > 0.0 and math.isfinite(duration)):
@@ -74,9 +77,15 @@ def rollout(plant: Plant, controller: Controller, *, theta0: float, theta_final:
     if n_ticks < 1:
         raise ValueError(f"duration must span at least one control tick (1/{rate:g} s), "
                          f"got {duration}")
+    sensors = SensorModel(params)
     obs = plant.reset(theta0)
-    controller.reset(Setup(params=params, theta0=theta0, theta_final=theta_final, initial=obs,
-                           hold_spool=plant.hold_spool, plant=plant.name))
+    # The plant is in equilibrium at rest, so reading the sensors n times now is what holding
+    # still for the identification window before t = 0 would read.
+    n_rest = int(round(params.sim.identify_window * rate)) if sensors.active else 1
+    at_rest = tuple(sensors(obs) for _ in range(max(n_rest, 1)))
+    controller.reset(Setup(params=params, theta0=theta0, theta_final=theta_final,
+                           initial=sensors(obs), hold_spool=plant.hold_spool, plant=plant.name,
+                           at_rest=at_rest))
     rows = np.full((n_ticks + 1, len(SIGNALS)), np.nan)
     ys = np.full(n_ticks + 1, np.nan)
     diag: dict[str, np.ndarray] = {}
@@ -84,7 +93,7 @@ def rollout(plant: Plant, controller: Controller, *, theta0: float, theta_final:
     start = time.perf_counter()
     k = 0
     for k in range(n_ticks + 1):
-        spool = float(controller(obs))
+        spool = float(controller(sensors(obs)))
         _record(rows, ys, k, obs, spool)
         for key, value in controller.diagnostics.items():
             diag.setdefault(key, np.full(n_ticks + 1, np.nan))[k] = value

@@ -42,7 +42,15 @@ class RunSpec:
     theta_final: float = math.radians(60.0)
     duration: float = 5.0
     poles: tuple[complex, ...] = CASE_A
+    observer: bool | None = None  # None: on for the MuJoCo plant, off for the analytic one
+    identify: bool | None = None  # payload identification + EI calibration; None as observer
     options: dict[str, Any] = field(default_factory=dict)
+
+    def estimation(self) -> tuple[bool, bool]:
+        """(observer, identify) with the plant-dependent defaults resolved."""
+        auto = self.plant == "mujoco"
+        return (auto if self.observer is None else self.observer,
+                auto if self.identify is None else self.identify)
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field."""
@@ -72,10 +80,12 @@ class RunResult:
 def _controller(spec: RunSpec):
     if spec.controller == "open-loop":
         return OpenLoopStep(**spec.options)
+    observer, identify = spec.estimation()
+    opts = {"observer": observer, "identify": identify, **spec.options}
     if spec.controller == "backstepping":
-        return HybridBackstepping(spec.poles, **spec.options)
+        return HybridBackstepping(spec.poles, **opts)
     if spec.controller == "sliding-mode":
-        return DirectSlidingMode(spec.poles, **spec.options)
+        return DirectSlidingMode(spec.poles, **opts)
     raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {spec.controller!r}")
 
 

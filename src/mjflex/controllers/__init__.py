@@ -6,9 +6,10 @@
 - :mod:`.surface`: pole placement of the sliding surface.
 """
 
-from mjflex.controllers.backstepping import HybridBackstepping, NominalModel, design_hybrid
+from mjflex.controllers.backstepping import HybridBackstepping, design_hybrid
 from mjflex.controllers.base import Controller, Setup
 from mjflex.controllers.direct_smc import DirectSlidingMode, design_direct_smc
+from mjflex.controllers.nominal import NominalModel
 from mjflex.controllers.open_loop import OpenLoopStep, default_step_spool
 from mjflex.controllers.surface import CASE_A, CASE_B, PoleError, place_surface
 

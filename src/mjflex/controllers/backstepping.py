@@ -33,50 +33,21 @@ Krstić, Kanellakopoulos, Kokotović, *Nonlinear and Adaptive Control Design* (1
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from mjflex.analytic import AnalyticArm, ArmModel
+from mjflex.analytic import ArmModel
 from mjflex.controllers.base import Setup
+from mjflex.controllers.model_based import ModelBasedController
+from mjflex.controllers.nominal import BETA_RANGE, PAYLOAD_RANGE, NominalModel
 from mjflex.controllers.surface import CASE_A, check_poles, linearize, place_surface
-from mjflex.hydraulics import CylinderGeometry, chamber_volumes, orifice_factors
-from mjflex.params import HydraulicParams, Params
+from mjflex.hydraulics import chamber_volumes, orifice_factors
 from mjflex.plant import Observation
 
-__all__ = ["HybridDesign", "NominalModel", "design_hybrid", "HybridBackstepping",
-           "PAYLOAD_RANGE", "BETA_RANGE"]
-
-PAYLOAD_RANGE = (0.0, 600.0)  # kg, Table 1: the uncertainty the sliding gain must cover
-BETA_RANGE = (1.0e9, 2.0e9)  # Pa, Table 1
-NOMINAL_PAYLOAD = 400.0  # kg, m̂_p (Sec. 4)
-NOMINAL_BETA = 1.5e9  # Pa, β̂_e (Sec. 4)
-
-
-class NominalModel:
-    """The controller's model: the one-mode arm at m̂_p and the cylinder at β̂_e (hub mount)."""
-
-    def __init__(self, params: Params, payload: float = NOMINAL_PAYLOAD,
-                 beta_e: float = NOMINAL_BETA) -> None:
-        self.params = params.replace(payload=payload, beta_e=beta_e, mount="hub")
-        self.arm = ArmModel.from_params(self.params)
-        self.hyd: HydraulicParams = self.params.hydraulics
-        self.geometry = CylinderGeometry.from_params(self.params.boom, self.hyd)
-        self._analytic = AnalyticArm(self.params, arm=self.arm)
-
-    def sag(self, theta: float) -> float:
-        """Static q1 at ``theta`` (the target's sag, ERRATA 'desired state')."""
-        return self._analytic.equilibrium(theta).q1
-
-    def torque_limits(self, theta: float) -> tuple[float, float]:
-        """Torque the cylinder can deliver at ``theta``: (P_r A_bore − P_s A_rod, P_s A_bore −
-        P_r A_rod) times ∂y/∂θ."""
-        h = self.hyd
-        arm = self.geometry.derivatives(theta)[1]
-        return ((h.tank_pressure * h.area_bore - h.supply_pressure * h.area_rod) * arm,
-                (h.supply_pressure * h.area_bore - h.tank_pressure * h.area_rod) * arm)
-
+__all__ = ["HybridDesign", "design_hybrid", "virtual_torque", "spool_law",
+           "HybridBackstepping"]
 
 @dataclass(frozen=True)
 class HybridDesign:
@@ -193,51 +164,25 @@ def _virtual_gradient(model: NominalModel, design: HybridDesign, x: np.ndarray) 
     return grad
 
 
-class HybridBackstepping:
+class HybridBackstepping(ModelBasedController):
     """The hybrid sliding-mode + backstepping controller (Fig. 3) on the nominal model.
 
     ``reset`` designs the gains for the run's target (:func:`design_hybrid`); each call maps the
-    state (θ, q1, θ̇, q̇1) and the measured pressures to a spool position.
+    state (θ, q1, θ̇, q̇1) and the measured pressures to a spool position. Options of
+    :class:`~.model_based.ModelBasedController` (identification, observer) apply.
     """
 
     name = "backstepping"
 
-    def __init__(self, poles=CASE_A, *, payload_hat: float = NOMINAL_PAYLOAD,
-                 beta_hat: float = NOMINAL_BETA, **design_options: Any) -> None:
-        self.poles = tuple(check_poles(poles))
-        self.payload_hat = payload_hat
-        self.beta_hat = beta_hat
-        self.design_options = design_options
-        self.design: HybridDesign | None = None
-        self.model: NominalModel | None = None
-        self.diagnostics: dict[str, float] = {}
+    def _design(self, model: NominalModel, setup: Setup) -> HybridDesign:
+        return design_hybrid(model, setup.theta_final, self.poles,
+                             control_rate=setup.params.sim.control_rate, **self.design_options)
 
-    def reset(self, setup: Setup) -> None:
-        self.model = NominalModel(setup.params, self.payload_hat, self.beta_hat)
-        self.design = design_hybrid(self.model, setup.theta_final, self.poles,
-                                    control_rate=setup.params.sim.control_rate,
-                                    **self.design_options)
-        self.diagnostics = {}
-
-    def state(self, obs: Observation) -> np.ndarray:
-        """The mechanical state the controller uses (raw plant states here)."""
-        return np.array([obs.theta, obs.q1, obs.theta_dot, obs.q1_dot])
-
-    def __call__(self, obs: Observation) -> float:
-        model, d = self.model, self.design
-        assert model is not None and d is not None, "reset() first"
-        x = self.state(obs)
-        spool, diag = spool_law(model, d, x, obs.p1, obs.p2)
-        self.diagnostics = diag
-        return spool
+    def _law(self, x: np.ndarray, meas: Observation) -> tuple[float, dict[str, float]]:
+        return spool_law(self.model, self.design, x, meas.p1, meas.p2)
 
     def gains(self) -> dict[str, Any]:
-        d = self.design
-        if d is None:
-            return {"poles": [str(p) for p in self.poles]}
-        out = {k: v for k, v in asdict(d).items() if k not in ("poles", "lam")}
-        out["poles"] = [f"{p.real:g}{p.imag:+g}j" for p in d.poles]
-        out["lambda"] = list(d.lam)
+        out = super().gains()
         out["desired_state"] = "static sag at theta_d (q1_d), zero rates"
         out["torque_limit"] = "T_v within the cylinder torque at P_s"
         return out

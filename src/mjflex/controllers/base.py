@@ -21,7 +21,12 @@ __all__ = ["Controller", "Setup"]
 
 @dataclass(frozen=True)
 class Setup:
-    """What a controller learns at reset: the run's task and the plant at rest."""
+    """What a controller learns at reset: the run's task and the plant at rest.
+
+    ``initial`` is the sensor reading at t = 0; ``at_rest`` holds the readings over the
+    ``identify_window`` before it, while the crane stands still holding its load (with noise
+    off they are all equal to ``initial``).
+    """
 
     params: Params
     theta0: float
@@ -29,6 +34,7 @@ class Setup:
     initial: Observation
     hold_spool: float
     plant: str
+    at_rest: tuple[Observation, ...] = ()
 
 
 class Controller(Protocol):

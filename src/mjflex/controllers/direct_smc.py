@@ -24,13 +24,14 @@ the analytic plant (case A, c = 300/s, σ rate 700/s) it is still 4.1° short af
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from mjflex.controllers.backstepping import NOMINAL_BETA, NOMINAL_PAYLOAD, NominalModel
 from mjflex.controllers.base import Setup
+from mjflex.controllers.model_based import ModelBasedController
+from mjflex.controllers.nominal import NominalModel
 from mjflex.controllers.surface import CASE_A, check_poles, linearize, place_surface
 from mjflex.hydraulics import chamber_volumes, orifice_factors
 from mjflex.plant import Observation
@@ -89,34 +90,17 @@ def _tau3(model: NominalModel, theta: float, p1: float, p2: float, direction: fl
     return y_t * h.flow_gain * (h.area_bore / v1 * g1 + h.area_rod / v2 * g2)
 
 
-class DirectSlidingMode:
+class DirectSlidingMode(ModelBasedController):
     """Conventional sliding-mode spool law on σ = ṡ + c s (see module docstring)."""
 
     name = "sliding-mode"
 
-    def __init__(self, poles=CASE_A, *, payload_hat: float = NOMINAL_PAYLOAD,
-                 beta_hat: float = NOMINAL_BETA, **design_options: Any) -> None:
-        self.poles = tuple(check_poles(poles))
-        self.payload_hat = payload_hat
-        self.beta_hat = beta_hat
-        self.design_options = design_options
-        self.design: DirectSMCDesign | None = None
-        self.model: NominalModel | None = None
-        self.diagnostics: dict[str, float] = {}
+    def _design(self, model: NominalModel, setup: Setup) -> DirectSMCDesign:
+        return design_direct_smc(model, setup.theta_final, self.poles, **self.design_options)
 
-    def reset(self, setup: Setup) -> None:
-        self.model = NominalModel(setup.params, self.payload_hat, self.beta_hat)
-        self.design = design_direct_smc(self.model, setup.theta_final, self.poles,
-                                        **self.design_options)
-
-    def state(self, obs: Observation) -> np.ndarray:
-        return np.array([obs.theta, obs.q1, obs.theta_dot, obs.q1_dot])
-
-    def __call__(self, obs: Observation) -> float:
+    def _law(self, x: np.ndarray, obs: Observation) -> tuple[float, dict[str, float]]:
         model, d = self.model, self.design
-        assert model is not None and d is not None, "reset() first"
         lam = d.lam
-        x = self.state(obs)
         h = model.hyd
         p1, p2 = obs.p1, obs.p2
         y, y_t, y_tt, _ = model.geometry.derivatives(x[0])
@@ -147,15 +131,9 @@ class DirectSlidingMode:
         tau3 = _tau3(model, x[0], p1, p2, direction)
         x_eq = -rest / (lg * h.beta_e * tau3) if tau3 > 0.0 and d.equivalent_control else 0.0
         spool = max(-d.spool_limit, min(d.spool_limit, x_eq + switch))
-        self.diagnostics = {"s": s, "sigma": sigma, "T_f": t_f}
-        return spool
+        return spool, {"s": s, "sigma": sigma, "T_f": t_f}
 
     def gains(self) -> dict[str, Any]:
-        d = self.design
-        if d is None:
-            return {"poles": [str(p) for p in self.poles]}
-        out = {k: v for k, v in asdict(d).items() if k not in ("poles", "lam")}
-        out["poles"] = [f"{p.real:g}{p.imag:+g}j" for p in d.poles]
-        out["lambda"] = list(d.lam)
+        out = super().gains()
         out["surface"] = "sigma = s_dot + c s (relative degree 1 in the spool)"
         return out

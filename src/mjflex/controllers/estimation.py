@@ -1,0 +1,128 @@
+"""What the controller knows about the plant it runs on: payload, stiffness, and its state.
+
+A crane has a root joint encoder (θ), a tip-deflection (or root-strain) sensor (w), and chamber
+pressure transducers (P1, P2). From these, before and during the move:
+
+- :func:`identify_payload`: m̂_p from the holding torque at rest (a load-moment indicator),
+  the static torque balance of the one-mode arm (Eq. 13, corrected, θ̇ = q̇1 = 0);
+- :func:`calibrate_stiffness`: EI of the controller's model scaled so its static tip sag at rest
+  equals the measured one (the one-mode model is ~1.7 % stiff against the N = 10 chain; the
+  steady angle error is ~250 × the q1 model error, so this matters);
+- :class:`ModalObserver`: a state estimator on the controller's own one-mode model, driven by
+  the torque measured from the pressures and corrected by θ and w with a steady-state Kalman gain.
+
+Why a steady-state gain on the nonlinear model: the prediction integrates the nonlinear nominal
+model (gravity and geometry change over the 30° move), while the gain only has to be right in
+size: the linearisation at the target varies little over the move (the nominal A matrix changes
+by < 3 % between 30° and 60°), so one discrete algebraic Riccati solution serves the whole run.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import linalg
+
+from mjflex.analytic import ArmModel
+from mjflex.controllers.surface import linearize
+
+__all__ = ["identify_payload", "calibrate_stiffness", "ObserverDesign", "design_observer",
+           "ModalObserver"]
+
+
+def identify_payload(arm: ArmModel, theta: float, tip_deflection: float, torque: float) -> float:
+    """Payload [kg] that balances the measured holding ``torque`` at rest at ``theta``.
+
+    v0 = g cosθ (m l/2 + m_p l) − g sinθ q1 (m/l E1 + m_p C1) = T_f with q1 = w / C1 is linear in
+    m_p (Eq. 13 corrected, θ̇ = q̇1 = 0). A negative result (noise, a lifting wind) is reported as
+    it is: the caller decides what to do with it.
+    """
+    q1 = tip_deflection / arm.C1
+    c, s = math.cos(theta), math.sin(theta)
+    base = arm.g * (c * arm.m_l * arm.length**2 / 2.0 - s * q1 * arm.m_l * arm.E1)
+    per_kg = arm.g * (c * arm.length - s * q1 * arm.C1)
+    return (torque - base) / per_kg
+
+
+def calibrate_stiffness(arm: ArmModel, theta: float, tip_deflection: float) -> float:
+    """Scale of EI that makes the one-mode model's static tip sag at ``theta`` equal the
+    measured ``tip_deflection`` (hub mount: w = −C1 g cosθ (m/l E1 + m_p C1) / (EI D1))."""
+    model_sag = -arm.C1 * arm.g * math.cos(theta) * arm.gravity_modal / (arm.EI * arm.D1)
+    if tip_deflection == 0.0 or model_sag / tip_deflection <= 0.0:
+        raise ValueError(f"cannot calibrate EI from a tip deflection of {tip_deflection:g} m "
+                         f"(the model sags {model_sag:g} m)")
+    return model_sag / tip_deflection
+
+
+@dataclass(frozen=True)
+class ObserverDesign:
+    """Discrete steady-state Kalman gain of the one-mode model at the target."""
+
+    gain: np.ndarray  # (4, 2): state correction per (θ, w) innovation
+    poles: np.ndarray  # continuous-time equivalents log(z)/T_s of the error dynamics [1/s]
+    sigma_torque: float
+    sigma_theta: float
+    sigma_tip: float
+    dt: float
+
+
+def design_observer(arm: ArmModel, theta_d: float, q1_d: float, dt: float, *,
+                    sigma_torque: float = 1.0e3, sigma_theta: float = 1.0e-3,
+                    sigma_tip: float = 1.0e-3) -> ObserverDesign:
+    """Steady-state Kalman gain for x = [θ, q1, θ̇, q̇1] with measurements y = [θ, C1 q1].
+
+    Process noise: a white torque disturbance of ``sigma_torque`` [N·m] held over each tick,
+    entering like the cylinder torque; measurement noise ``sigma_theta`` [rad], ``sigma_tip``
+    [m]. The defaults gave continuous-equivalent error poles ≈ −3 ± 2.9i and −36 ± 231i in a
+    prototype; much faster or slower gains did not work on the chain.
+    """
+    a, b = linearize(arm, theta_d, q1_d)
+    phi = linalg.expm(a * dt)
+    # ZOH input matrix: ∫0^dt e^{Aτ} dτ B via the augmented exponential
+    aug = np.zeros((5, 5))
+    aug[:4, :4] = a * dt
+    aug[:4, 4] = b * dt
+    gamma = linalg.expm(aug)[:4, 4]
+    c = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, arm.C1, 0.0, 0.0]])
+    q = np.outer(gamma, gamma) * sigma_torque**2
+    r = np.diag([sigma_theta**2, sigma_tip**2])
+    p = linalg.solve_discrete_are(phi.T, c.T, q, r)  # a priori covariance
+    gain = p @ c.T @ np.linalg.inv(c @ p @ c.T + r)
+    z = np.linalg.eigvals((np.eye(4) - gain @ c) @ phi)
+    return ObserverDesign(gain, np.log(z.astype(complex)) / dt, sigma_torque, sigma_theta,
+                          sigma_tip, dt)
+
+
+class ModalObserver:
+    """x̂ of the one-mode model: predict with the nonlinear model under the measured torque
+    (RK4, two substeps per tick), correct with the steady-state Kalman gain on (θ, w)."""
+
+    def __init__(self, arm: ArmModel, design: ObserverDesign, x0: np.ndarray) -> None:
+        self.arm = arm
+        self.design = design
+        self.x = np.array(x0, dtype=float)
+        self._torque = None
+
+    def _rhs(self, x: np.ndarray, torque: float) -> np.ndarray:
+        f3, f4, g3, g4 = self.arm.drift_and_input(*x)
+        return np.array([x[2], x[3], f3 + g3 * torque, f4 + g4 * torque])
+
+    def update(self, theta: float, tip_deflection: float, torque: float) -> np.ndarray:
+        """Advance to this tick with last tick's torque, then correct with the measured θ and w;
+        ``torque`` (from the measured pressures) drives the next prediction."""
+        if self._torque is not None:
+            h = self.design.dt / 2
+            x, u = self.x, self._torque
+            for _ in range(2):
+                k1 = self._rhs(x, u)
+                k2 = self._rhs(x + 0.5 * h * k1, u)
+                k3 = self._rhs(x + 0.5 * h * k2, u)
+                k4 = self._rhs(x + h * k3, u)
+                x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+            self.x = x
+        innovation = np.array([theta - self.x[0], tip_deflection - self.arm.C1 * self.x[1]])
+        self.x = self.x + self.design.gain @ innovation
+        self._torque = torque
+        return self.x

@@ -1,0 +1,154 @@
+"""What the two sliding-mode controllers share: the nominal model they are designed on, how it
+is fitted to the plant (payload identification, stiffness calibration), and where their state
+comes from (raw plant states, or the modal observer on the crane's sensors)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+from typing import Any
+
+import numpy as np
+
+from mjflex.analytic import ArmModel
+from mjflex.controllers.base import Setup
+from mjflex.controllers.estimation import (
+    ModalObserver,
+    calibrate_stiffness,
+    design_observer,
+    identify_payload,
+)
+from mjflex.controllers.nominal import NOMINAL_BETA, NOMINAL_PAYLOAD, NominalModel
+from mjflex.controllers.surface import CASE_A, check_poles
+from mjflex.plant import Observation
+
+__all__ = ["ModelBasedController"]
+
+
+class ModelBasedController:
+    """Base of :class:`HybridBackstepping` and :class:`DirectSlidingMode`.
+
+    Parameters
+    ----------
+    poles : three complex
+        Sliding-surface poles (case A by default).
+    payload_hat, beta_hat : float
+        Nominal payload [kg] and bulk modulus [Pa] (the paper: 400 kg, 1.5e9 Pa).
+    identify : bool
+        At reset, replace ``payload_hat`` by the payload identified from the holding torque
+        and scale the model's EI so its static tip sag equals the measured one.
+    observer : bool
+        Take (θ, q1, θ̇, q̇1) from :class:`~.estimation.ModalObserver` on θ, w and the pressures
+        instead of the plant's raw states.
+    ei_hat : float or None
+        The flexural rigidity [N·m²] the controller believes before calibration (default: the
+        run's EI); lets a study put the plant's EI off the controller's model.
+    observer_options : dict
+        ``sigma_torque``, ``sigma_theta``, ``sigma_tip`` of :func:`~.estimation.design_observer`.
+    design_options
+        Passed to the subclass's design function.
+    """
+
+    name = "model-based"
+
+    def __init__(self, poles=CASE_A, *, payload_hat: float = NOMINAL_PAYLOAD,
+                 beta_hat: float = NOMINAL_BETA, identify: bool = False, observer: bool = False,
+                 ei_hat: float | None = None, observer_options: dict[str, float] | None = None,
+                 **design_options: Any) -> None:
+        self.poles = tuple(check_poles(poles))
+        self.payload_hat = payload_hat
+        self.beta_hat = beta_hat
+        self.identify = identify
+        self.use_observer = observer
+        self.ei_hat = ei_hat
+        self.observer_options = dict(observer_options or {})
+        self.design_options = design_options
+        self.model: NominalModel | None = None
+        self.design: Any = None
+        self.observer: ModalObserver | None = None
+        self.identified: dict[str, float] = {}
+        self.diagnostics: dict[str, float] = {}
+
+    # --- subclass hooks ------------------------------------------------------------------------
+    def _design(self, model: NominalModel, setup: Setup) -> Any:
+        raise NotImplementedError
+
+    def _law(self, x: np.ndarray, meas: Observation) -> tuple[float, dict[str, float]]:
+        raise NotImplementedError
+
+    # --- the shared part ---------------------------------------------------------------------
+    def measured_torque(self, meas: Observation) -> float:
+        """T_f from the measured pressures and angle (Eqs. 6, 8, 19, nominal geometry)."""
+        h = self.model.hyd if self.model else None
+        assert h is not None
+        arm = self.model.geometry.derivatives(meas.theta)[1]
+        return (meas.p1 * h.area_bore - meas.p2 * h.area_rod) * arm
+
+    def reset(self, setup: Setup) -> None:
+        params = setup.params
+        if self.ei_hat is not None:
+            params = params.replace(EI=self.ei_hat)
+        payload, ei_scale = self.payload_hat, 1.0
+        self.identified = {}
+        if self.identify:
+            samples = setup.at_rest or (setup.initial,)
+            probe = NominalModel(params, self.payload_hat, self.beta_hat)
+            self.model = probe
+            meas = setup.initial._replace(
+                theta=float(np.mean([m.theta for m in samples])),
+                tip_deflection=float(np.mean([m.tip_deflection for m in samples])),
+                p1=float(np.mean([m.p1 for m in samples])),
+                p2=float(np.mean([m.p2 for m in samples])))
+            torque = self.measured_torque(meas)
+            raw = identify_payload(probe.arm, meas.theta, meas.tip_deflection, torque)
+            payload = max(0.0, raw)
+            arm = ArmModel.from_params(probe.params.replace(payload=payload))
+            ei_scale = calibrate_stiffness(arm, meas.theta, meas.tip_deflection)
+            self.identified = {"payload_identified_kg": raw, "payload_used_kg": payload,
+                               "EI_scale": ei_scale, "EI_model": params.boom.EI * ei_scale}
+        self.model = NominalModel(params.replace(EI=params.boom.EI * ei_scale), payload,
+                                  self.beta_hat)
+        self.design = self._design(self.model, setup)
+        self.observer = None
+        if self.use_observer:
+            d = self.design
+            od = design_observer(self.model.arm, d.theta_d, d.q1_d, 1.0 / params.sim.control_rate,
+                                 **self.observer_options)
+            meas = setup.initial
+            x0 = np.array([meas.theta, meas.tip_deflection / self.model.arm.C1, 0.0, 0.0])
+            self.observer = ModalObserver(self.model.arm, od, x0)
+        self.diagnostics = {}
+
+    def state(self, meas: Observation) -> np.ndarray:
+        """(θ, q1, θ̇, q̇1) the law uses: the observer's estimate, or the plant's raw states."""
+        if self.observer is not None:
+            return self.observer.update(meas.theta, meas.tip_deflection,
+                                        self.measured_torque(meas)).copy()
+        return np.array([meas.theta, meas.q1, meas.theta_dot, meas.q1_dot])
+
+    def __call__(self, meas: Observation) -> float:
+        assert self.model is not None and self.design is not None, "reset() first"
+        x = self.state(meas)
+        spool, diag = self._law(x, meas)
+        self.diagnostics = diag
+        return spool
+
+    def gains(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"poles": [f"{p.real:g}{p.imag:+g}j" for p in self.poles],
+                               "identify": self.identify, "observer": self.use_observer,
+                               "payload_hat": self.payload_hat, "beta_hat": self.beta_hat}
+        if self.design is None:
+            return out
+        for key, value in asdict(self.design).items():
+            if key == "poles":
+                continue
+            out["lambda" if key == "lam" else key] = (list(value) if isinstance(value, tuple)
+                                                      else value)
+        out.update(self.identified)
+        if self.observer is not None:
+            od = self.observer.design
+            out["observer_poles"] = [f"{p.real:.4g}{p.imag:+.4g}j" for p in
+                                     sorted(od.poles, key=lambda z: (abs(z), z.imag))]
+            out["observer_sigma_torque"] = od.sigma_torque
+            out["observer_sigma_theta"] = od.sigma_theta
+            out["observer_sigma_tip"] = od.sigma_tip
+        return out

@@ -1,0 +1,38 @@
+"""The controller's nominal model: the one-mode arm and the cylinder at the nominal m̂_p, β̂_e."""
+
+from __future__ import annotations
+
+from mjflex.analytic import AnalyticArm, ArmModel
+from mjflex.hydraulics import CylinderGeometry
+from mjflex.params import HydraulicParams, Params
+
+__all__ = ["NominalModel", "PAYLOAD_RANGE", "BETA_RANGE", "NOMINAL_PAYLOAD", "NOMINAL_BETA"]
+
+PAYLOAD_RANGE = (0.0, 600.0)  # kg, Table 1: the uncertainty the sliding gain must cover
+BETA_RANGE = (1.0e9, 2.0e9)  # Pa, Table 1
+NOMINAL_PAYLOAD = 400.0  # kg, m̂_p (Sec. 4)
+NOMINAL_BETA = 1.5e9  # Pa, β̂_e (Sec. 4)
+
+
+class NominalModel:
+    """The controller's model: the one-mode arm at m̂_p and the cylinder at β̂_e (hub mount)."""
+
+    def __init__(self, params: Params, payload: float = NOMINAL_PAYLOAD,
+                 beta_e: float = NOMINAL_BETA) -> None:
+        self.params = params.replace(payload=payload, beta_e=beta_e, mount="hub")
+        self.arm = ArmModel.from_params(self.params)
+        self.hyd: HydraulicParams = self.params.hydraulics
+        self.geometry = CylinderGeometry.from_params(self.params.boom, self.hyd)
+        self._analytic = AnalyticArm(self.params, arm=self.arm)
+
+    def sag(self, theta: float) -> float:
+        """Static q1 at ``theta`` (the target's sag, ERRATA 'desired state')."""
+        return self._analytic.equilibrium(theta).q1
+
+    def torque_limits(self, theta: float) -> tuple[float, float]:
+        """Torque the cylinder can deliver at ``theta``: (P_r A_bore − P_s A_rod, P_s A_bore −
+        P_r A_rod) times ∂y/∂θ."""
+        h = self.hyd
+        arm = self.geometry.derivatives(theta)[1]
+        return ((h.tank_pressure * h.area_bore - h.supply_pressure * h.area_rod) * arm,
+                (h.supply_pressure * h.area_bore - h.tank_pressure * h.area_rod) * arm)
