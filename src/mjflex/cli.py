@@ -133,6 +133,15 @@ def _poles(text: str) -> tuple[complex, ...]:
 
 
 def _build_simulate(p: argparse.ArgumentParser) -> None:
+    _add_run_options(p)
+    _add_set(p)
+    _add_json(p, "the metrics and parameters")
+    p.add_argument("--csv", metavar="PATH", help="write the trajectory (one row per tick)")
+    p.add_argument("--rrd", metavar="PATH", help="write a rerun recording (.rrd)")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+
+
+def _add_run_options(p: argparse.ArgumentParser) -> None:
     from mjflex.simulate import CONTROLLERS, PLANTS
 
     p.add_argument("--controller", choices=CONTROLLERS, default="backstepping")
@@ -153,10 +162,6 @@ def _build_simulate(p: argparse.ArgumentParser) -> None:
                    help="payload identification + EI calibration at rest (default as --observer)")
     p.add_argument("--spool", type=_degrees, default=None, metavar="M",
                    help="open-loop spool opening, m (default: reach the target in about 1.5 s)")
-    _add_set(p)
-    _add_json(p, "the metrics and parameters")
-    p.add_argument("--csv", metavar="PATH", help="write the trajectory (one row per tick)")
-    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
 
 
 def _check_writable(path: str | None) -> None:
@@ -174,11 +179,9 @@ def _check_writable(path: str | None) -> None:
         target.unlink()
 
 
-def _cmd_simulate(args: argparse.Namespace) -> int:
-    from mjflex.simulate import RunSpec, record, run, write_csv
+def _spec_from_args(args: argparse.Namespace, params: Params) -> Any:
+    from mjflex.simulate import RunSpec
 
-    for path in (args.json, args.csv):
-        _check_writable(path)
     options = {}
     if args.spool is not None:
         if args.controller != "open-loop":
@@ -191,17 +194,30 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             if args.controller == "open-loop":
                 raise UsageError(f"--{flag} applies to the closed-loop controllers only")
             extra[flag] = value == "on"
-    spec = RunSpec(params=params_from_args(args), controller=args.controller, plant=args.plant,
+    spec = RunSpec(params=params, controller=args.controller, plant=args.plant,
                    theta0=math.radians(args.theta0), theta_final=math.radians(args.theta_final),
                    duration=args.duration, options=options, **extra)
     try:
         spec.validate()
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+    return spec
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from mjflex.simulate import record, run, write_csv
+
+    for path in (args.json, args.csv, args.rrd):
+        _check_writable(path)
+    spec = _spec_from_args(args, params_from_args(args))
     result = run(spec)
     rec = record(result)
     if args.csv:
         write_csv(result.trajectory, args.csv)
+    if args.rrd:
+        from mjflex.recording import save_recording
+
+        save_recording(result.trajectory, args.rrd)
     write_json(args.json, rec)
     if not args.quiet and args.json != "-":
         _print_summary(rec)
@@ -223,6 +239,115 @@ def _print_summary(rec: dict[str, Any]) -> None:
         print(f"  {key:<24s} {text}")
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def _build_sweep(p: argparse.ArgumentParser) -> None:
+    _add_run_options(p)
+    p.add_argument("--set", dest="overrides", metavar="NAME=V1,V2,...", action="append",
+                   default=[], help="a grid axis (repeatable; the first varies slowest), "
+                                    "e.g. payload=0,200,400,600 beta_e=1e9,2e9")
+    p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+                   help="processes (default: the cores available)")
+    _add_json(p, "the list of simulate records, in grid order")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from mjflex.sweep import default_workers, grid, parse_grid, run_many, specs_for
+
+    _check_writable(args.json)
+    axes = parse_grid(args.overrides)
+    points = grid(axes) if axes else [{}]
+    base = _spec_from_args(args, Params())
+    specs = specs_for(base, points)
+    for spec in specs:
+        try:
+            spec.validate()
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
+    total = len(specs)
+    done = [0]
+
+    def progress(i: int, rec: dict[str, Any]) -> None:
+        done[0] += 1
+        if not args.quiet:
+            state = "failed" if rec.get("failed") else (
+                f"ts {rec['settling_time_s']:.3g} s" if rec.get("settling_time_s") is not None
+                else "never settled")
+            print(f"[{done[0]}/{total}] {points[i] or 'base'}: {state}", file=sys.stderr)
+
+    records = run_many(specs, workers=args.workers or default_workers(), on_result=progress)
+    write_json(args.json, records)
+    failed = sum(1 for r in records if r.get("failed"))
+    if not args.quiet and args.json != "-":
+        print(f"{total} points, {failed} failed")
+    return 0
+
+
+def _build_reproduce(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
+    p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+                   help="processes (default: the cores available)")
+    p.add_argument("--duration", type=_degrees, default=5.0, metavar="S",
+                   help="simulated time per run, seconds (default 5, as the paper)")
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from mjflex.reproduce import reproduce
+    from mjflex.sweep import default_workers
+
+    if not (args.duration > 0):
+        raise UsageError(f"duration must be > 0 s, got {args.duration:g}")
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".mjflex-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise UsageError(f"cannot write to {args.out!r}: {exc.strerror}") from None
+    summary = reproduce(out, workers=args.workers or default_workers(), duration=args.duration)
+    for sc in summary["scenarios"]:
+        print(f"  {sc['key']:<5s} {sc['verdict']:<18s} {sc['title']}")
+    print(f"wrote {out}/summary.md, summary.json, figures and recordings in "
+          f"{summary['wall_time_s']:.1f} s")
+    return 0
+
+
+def _build_bench(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--controller", choices=("backstepping", "sliding-mode", "open-loop"),
+                   default="backstepping")
+    p.add_argument("--duration", type=_degrees, default=5.0, metavar="S")
+    p.add_argument("--repeats", type=_positive_int, default=3, metavar="N")
+    _add_set(p)
+    _add_json(p, "the timings")
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from mjflex.bench import benchmark
+    from mjflex.simulate import RunSpec
+
+    _check_writable(args.json)
+    if not (args.duration > 0):
+        raise UsageError(f"duration must be > 0 s, got {args.duration:g}")
+    res = benchmark(RunSpec(params=params_from_args(args), controller=args.controller,
+                            duration=args.duration), repeats=args.repeats)
+    if args.json != "-":
+        for key, value in res.items():
+            print(f"{key:>26s}  {value:.6g}" if isinstance(value, float) else
+                  f"{key:>26s}  {value}")
+    write_json(args.json, res)
+    return 0
+
+
 # name -> (help, add arguments, run)
 _COMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None],
                            Callable[[argparse.Namespace], int]]] = {
@@ -232,6 +357,12 @@ _COMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None],
               _build_modes, _cmd_modes),
     "model": ("write the tuned MJCF of the boom for the given parameters",
               _build_model, _cmd_model),
+    "reproduce": ("rerun the paper's scenarios (Figs. 4-8) and the robustness grid",
+                  _build_reproduce, _cmd_reproduce),
+    "sweep": ("a grid of runs from --set NAME=V1,V2,... lists on a process pool",
+              _build_sweep, _cmd_sweep),
+    "bench": ("speed of the closed loop against bare MuJoCo stepping",
+              _build_bench, _cmd_bench),
 }
 
 

@@ -73,7 +73,11 @@ class Observation(NamedTuple):
 
 
 class Plant(Protocol):
-    """A plant driven by the spool at the control rate."""
+    """A plant driven by the spool at the control rate.
+
+    ``boom_geometry()`` returns, for drawing, the boom's centre line as (K, 3) world points
+    (x-z plane, z up), the cylinder pin and its base, (3,) each.
+    """
 
     name: str
     params: Params
@@ -87,6 +91,8 @@ class Plant(Protocol):
     def get_state(self) -> np.ndarray: ...
 
     def set_state(self, state: np.ndarray) -> None: ...
+
+    def boom_geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 
 
 def check_in_stroke(geometry: CylinderGeometry, theta: float, what: str) -> None:
@@ -127,6 +133,11 @@ class MujocoPlant:
         self._theta_v = m.jnt_dofadr[m.joint("theta").id]
         self._tendon = m.tendon("cylinder").id
         self._act = m.actuator("cylinder").id
+        self._bodies = np.array([m.body("root").id]
+                                + [m.body(f"seg_{i}").id for i in range(1, params.boom.links + 1)]
+                                + [m.body("payload").id])
+        self._pin = m.site("cyl_pin").id
+        self._base = m.site("cyl_base").id
         self.geometry = CylinderGeometry.from_params(params.boom, params.hydraulics)
         self.cylinder = HydraulicCylinder(params.hydraulics, self.geometry)
         lay = chain_layout(params.boom)
@@ -251,6 +262,12 @@ class MujocoPlant:
         wd = np.concatenate([[0.0], np.cumsum(self._seg * np.cos(psi) * psid)])
         return w, wd
 
+    def boom_geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Body origins (pivot, hinges, tip), pin and base in world coordinates."""
+        d = self.data
+        return (d.xpos[self._bodies].copy(), d.site_xpos[self._pin].copy(),
+                d.site_xpos[self._base].copy())
+
     def observe(self) -> Observation:
         d = self.data
         w, wd = self.deflection()
@@ -282,6 +299,8 @@ class AnalyticPlant:
         self._cav = 0
         hyd = params.hydraulics
         self._tank = hyd.tank_pressure if hyd.pressure_clamp else None
+        self._xs = np.linspace(0.0, params.boom.length, 21)
+        self._shape = mode_shape(self._xs, params.boom.length)
 
     @property
     def cavitation_time(self) -> float:
@@ -329,6 +348,18 @@ class AnalyticPlant:
                 f"cylinder left its stroke at t={self._t:.4f} s (y={obs.y:.4f} m): "
                 f"theta={math.degrees(obs.theta):.3f} deg")
         return obs
+
+    def boom_geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Centre line x e1 + φ1(x) q1 e2 at 21 points, pin and base, world x-z plane."""
+        theta, q1 = float(self._x[0]), float(self._x[1])
+        e1 = np.array([math.cos(theta), 0.0, math.sin(theta)])
+        e2 = np.array([-math.sin(theta), 0.0, math.cos(theta)])
+        w = self._shape * q1
+        points = self._xs[:, None] * e1 + w[:, None] * e2
+        b = self.params.boom
+        pin = b.l1 * e1 + self.arm.phi_pin * q1 * e2
+        base = np.array([b.l0 * math.cos(b.alpha), 0.0, -b.l0 * math.sin(b.alpha)])
+        return points, pin, base
 
     def observe(self) -> Observation:
         theta, q1, thd, q1d, p1, p2 = (float(v) for v in self._x)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -59,15 +60,21 @@ class Trajectory:
 
 
 def rollout(plant: Plant, controller: Controller, *, theta0: float, theta_final: float,
-            duration: float, raise_on_failure: bool = False) -> Trajectory:
+            duration: float, raise_on_failure: bool = False, frame_rate: float = 50.0,
+            on_tick: Callable[[Observation, float, dict[str, float]], None] | None = None,
+            ) -> Trajectory:
     """Run ``controller`` on ``plant`` from rest at ``theta0`` for ``duration`` seconds.
 
     The controller is called once per control tick (``control_rate``) with what the sensors
     read (:class:`~mjflex.sensors.SensorModel`), its spool held (zero-order hold) over the
     tick's physics steps; the trajectory records the true state. A diverging run or one that
     leaves the cylinder stroke stops early: the trajectory is cut there and ``failure`` holds
-    the message (or, with
-    ``raise_on_failure``, the :class:`~mjflex.plant.SimulationError` propagates).
+    the message (or, with ``raise_on_failure``, the :class:`~mjflex.plant.SimulationError`
+    propagates).
+
+    ``on_tick(obs, spool, diagnostics)`` is called every tick (live streaming, viewers).
+    ``meta["frames"]`` keeps the boom's geometry at ``frame_rate`` (for the 3-D view): times
+    ``t`` (F,), centre line ``boom`` (F, K, 3), cylinder ``pin`` (F, 3) and ``base`` (3,).
     """
     if not (duration > 0.0 and math.isfinite(duration)):
         raise ValueError(f"duration must be > 0 s, got {duration}")
@@ -89,6 +96,11 @@ def rollout(plant: Plant, controller: Controller, *, theta0: float, theta_final:
     rows = np.full((n_ticks + 1, len(SIGNALS)), np.nan)
     ys = np.full(n_ticks + 1, np.nan)
     diag: dict[str, np.ndarray] = {}
+    every = max(1, int(round(rate / frame_rate))) if frame_rate > 0 else 0
+    frame_t: list[float] = []
+    frame_boom: list[np.ndarray] = []
+    frame_pin: list[np.ndarray] = []
+    base = np.zeros(3)
     failure = None
     start = time.perf_counter()
     k = 0
@@ -97,6 +109,13 @@ def rollout(plant: Plant, controller: Controller, *, theta0: float, theta_final:
         _record(rows, ys, k, obs, spool)
         for key, value in controller.diagnostics.items():
             diag.setdefault(key, np.full(n_ticks + 1, np.nan))[k] = value
+        if on_tick is not None:
+            on_tick(obs, spool, controller.diagnostics)
+        if every and k % every == 0:
+            points, pin, base = plant.boom_geometry()
+            frame_t.append(obs.t)
+            frame_boom.append(points)
+            frame_pin.append(pin)
         if k == n_ticks:
             break
         try:
@@ -114,7 +133,9 @@ def rollout(plant: Plant, controller: Controller, *, theta0: float, theta_final:
         signals=signals, extra=extra, theta0=theta0, theta_final=theta_final, duration=duration,
         plant=plant.name, controller=controller.name, gains=controller.gains(),
         params=params.flat(), steps=k * params.sim.steps_per_tick, wall_time_s=wall,
-        cavitation_time_s=float(plant.cavitation_time), failure=failure)
+        cavitation_time_s=float(plant.cavitation_time), failure=failure,
+        meta={"frames": {"t": np.array(frame_t), "boom": np.array(frame_boom),
+                         "pin": np.array(frame_pin), "base": base}})
 
 
 def _record(rows: np.ndarray, ys: np.ndarray, k: int, obs: Observation, spool: float) -> None:

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from mjflex.controllers import CASE_A, DirectSlidingMode, HybridBackstepping, OpenLoopStep
+from mjflex.controllers.base import Controller
 from mjflex.controllers.surface import check_poles
 from mjflex.hydraulics import CylinderGeometry
 from mjflex.metrics import compute_metrics
@@ -25,7 +26,8 @@ from mjflex.params import Params
 from mjflex.plant import check_in_stroke, make_plant
 from mjflex.rollout import SIGNALS, Trajectory, rollout
 
-__all__ = ["CONTROLLERS", "PLANTS", "RunSpec", "RunResult", "run", "record", "write_csv"]
+__all__ = ["CONTROLLERS", "PLANTS", "RunSpec", "RunResult", "make_controller", "run", "record",
+           "write_csv"]
 
 CONTROLLERS = ("backstepping", "sliding-mode", "open-loop")
 PLANTS = ("mujoco", "analytic")
@@ -77,7 +79,8 @@ class RunResult:
     metrics: dict[str, Any]
 
 
-def _controller(spec: RunSpec):
+def make_controller(spec: RunSpec) -> Controller:
+    """The controller a spec names, with its options."""
     if spec.controller == "open-loop":
         return OpenLoopStep(**spec.options)
     observer, identify = spec.estimation()
@@ -93,7 +96,7 @@ def run(spec: RunSpec) -> RunResult:
     """Validate ``spec``, run it, and compute the metrics."""
     spec.validate()
     plant = make_plant(spec.plant, spec.params)
-    traj = rollout(plant, _controller(spec), theta0=spec.theta0, theta_final=spec.theta_final,
+    traj = rollout(plant, make_controller(spec), theta0=spec.theta0, theta_final=spec.theta_final,
                    duration=spec.duration)
     return RunResult(spec, traj, compute_metrics(traj))
 

@@ -1,0 +1,161 @@
+"""``mjflex reproduce``: every paper scenario and the grid -> summary, figures, recordings."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import rerun as rr
+
+from mjflex.figures import paper_figure
+from mjflex.recording import blueprint, log_trajectory
+from mjflex.scenarios import Scenario, paper_scenarios
+from mjflex.simulate import RunResult, RunSpec, record, run
+from mjflex.sweep import run_many
+
+__all__ = ["reproduce"]
+
+_COLUMNS = [("settling_time_s", "ts [s]"), ("overshoot_pct", "OS [%]"),
+            ("final_error_deg", "err [deg]"), ("peak_tip_deflection_m", "peak w [m]"),
+            ("residual_vibration_m", "resid w [m]"), ("peak_torque_nm", "peak T [kN·m]"),
+            ("peak_spool_m", "peak x_v [mm]"), ("spool_reversals_per_s", "rev [1/s]"),
+            ("min_pressure_pa", "min P [MPa]"), ("max_pressure_pa", "max P [MPa]")]
+
+
+def _run_full(spec: RunSpec) -> RunResult | str:
+    try:
+        return run(spec)
+    except Exception as exc:  # noqa: BLE001 - reported in the summary, the rest goes on
+        return f"{type(exc).__name__}: {exc}"
+
+
+def _cell(key: str, m: dict[str, Any]) -> str:
+    v = m.get(key)
+    if key == "settling_time_s":
+        return "failed" if m.get("failed") else ("never" if v is None else f"{v:.2f}")
+    if v is None:
+        return "-"
+    scale = {"peak_torque_nm": 1e-3, "peak_spool_m": 1e3, "min_pressure_pa": 1e-6,
+             "max_pressure_pa": 1e-6}.get(key, 1.0)
+    v = v * scale
+    return f"{v:.4f}" if key.endswith("deflection_m") or key == "residual_vibration_m" else (
+        f"{v:.3g}" if abs(v) < 1000 else f"{v:.0f}")
+
+
+def _write_rrd(scenario: Scenario, results: list[tuple[str, RunResult]], path: Path) -> None:
+    rec = rr.RecordingStream("mjflex", recording_id=scenario.key)
+    has_s = any("s" in r.trajectory.extra for _, r in results)
+    has_z = any("z" in r.trajectory.extra for _, r in results)
+    rec.save(str(path), default_blueprint=blueprint(has_s, has_z))
+    for label, res in results:
+        log_trajectory(rec, res.trajectory, label=_entity(label))
+    rec.flush()
+    rec.disconnect()
+
+
+def _entity(label: str) -> str:
+    return "".join(ch if ch.isalnum() else "_" for ch in label).strip("_")
+
+
+def reproduce(out: str | Path, *, workers: int = 2, duration: float = 5.0,
+              progress: Callable[[str], None] = print) -> dict[str, Any]:
+    """Run every scenario, write ``summary.json``, ``summary.md``, one PNG per paper figure and
+    one ``.rrd`` per scenario into ``out``; return the summary."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    scenarios = paper_scenarios(duration=duration)
+    jobs = [(si, r) for si, sc in enumerate(scenarios) for r in sc.runs]
+    remaining = [len(sc.runs) for sc in scenarios]
+    results: list[Any] = [None] * len(jobs)
+    done_lines = []
+
+    def on_result(i: int, res: Any) -> None:
+        si = jobs[i][0]
+        remaining[si] -= 1
+        results[i] = res
+        if remaining[si] == 0:
+            sc = scenarios[si]
+            done_lines.append(sc.key)
+            progress(f"[{len(done_lines)}/{len(scenarios)}] {sc.key}: {len(sc.runs)} runs done "
+                     f"({time.perf_counter() - start:.1f} s)")
+
+    run_many([r.spec for _, r in jobs], workers=workers, fn=_run_full, on_result=on_result)
+
+    metrics: dict[str, dict[str, Any]] = {}
+    by_scenario: list[list[tuple[str, RunResult]]] = [[] for _ in scenarios]
+    for (si, srun), res in zip(jobs, results, strict=True):
+        if isinstance(res, str):
+            metrics[srun.label] = {"failed": True, "failure": res, "settling_time_s": None,
+                                   "overshoot_pct": math.nan, "spool_reversals_per_s": math.nan,
+                                   "peak_torque_nm": math.nan, "residual_vibration_m": math.nan}
+        else:
+            metrics[srun.label] = res.metrics
+            by_scenario[si].append((srun.label, res))
+
+    summary: dict[str, Any] = {"duration_s": duration, "scenarios": []}
+    for si, sc in enumerate(scenarios):
+        try:
+            verdict, reason = sc.verdict(metrics)
+        except Exception as exc:  # noqa: BLE001 - a missing run makes the verdict unknowable
+            verdict, reason = "not measured", f"{type(exc).__name__}: {exc}"
+        if sc.figure and by_scenario[si]:
+            paper_figure(sc.title, [(lab, r.trajectory) for lab, r in by_scenario[si]],
+                         out / f"{sc.key}.png")
+        if by_scenario[si]:
+            _write_rrd(sc, by_scenario[si], out / f"{sc.key}.rrd")
+        summary["scenarios"].append({
+            "key": sc.key, "title": sc.title, "claim": sc.claim, "verdict": verdict,
+            "reason": reason,
+            "runs": [{"label": r.label, **(record(res) if not isinstance(res, str) else
+                                          {"failed": True, "failure": res})}
+                     for (rsi, r), res in zip(jobs, results, strict=True) if rsi == si]})
+    summary["wall_time_s"] = time.perf_counter() - start
+    (out / "summary.json").write_text(json.dumps(_finite(summary), indent=2) + "\n")
+    (out / "summary.md").write_text(_markdown(summary, metrics))
+    return summary
+
+
+def _finite(obj: Any) -> Any:
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    return obj
+
+
+def _markdown(summary: dict[str, Any], metrics: dict[str, dict[str, Any]]) -> str:
+    lines = ["# mjflex reproduction of Li & Khajepour (2005)", "",
+             f"θ: 30° → 60°, {summary['duration_s']:g} s per run, paper preset (Table 1, "
+             "P_s = 6e8 Pa). Measured by `mjflex reproduce` in "
+             f"{summary['wall_time_s']:.0f} s.", "",
+             "| scenario | paper's claim | measured | verdict |", "|---|---|---|---|"]
+    for sc in summary["scenarios"]:
+        lines.append(f"| {sc['title']} | {sc['claim']} | {sc['reason']} | **{sc['verdict']}** |")
+    lines += ["", "## Runs", "",
+              "| run | " + " | ".join(h for _, h in _COLUMNS) + " |",
+              "|" + "---|" * (len(_COLUMNS) + 1)]
+    for sc in summary["scenarios"]:
+        if sc["key"] == "grid":
+            continue
+        for r in sc["runs"]:
+            m = metrics[r["label"]]
+            lines.append(f"| {r['label']} | " + " | ".join(_cell(k, m) for k, _ in _COLUMNS)
+                         + " |")
+    grid = next((sc for sc in summary["scenarios"] if sc["key"] == "grid"), None)
+    if grid:
+        lines += ["", "## Robustness grid (MuJoCo plant, observer and payload identification)",
+                  "", "| run | m̂_p [kg] | " + " | ".join(h for _, h in _COLUMNS) + " |",
+                  "|" + "---|" * (len(_COLUMNS) + 2)]
+        for r in grid["runs"]:
+            m = metrics[r["label"]]
+            mhat = r.get("params", {}).get("payload_used_kg")
+            lines.append(f"| {r['label']} | {'-' if mhat is None else f'{mhat:.1f}'} | "
+                         + " | ".join(_cell(k, m) for k, _ in _COLUMNS) + " |")
+    return "\n".join(lines) + "\n"
