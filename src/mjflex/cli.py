@@ -10,6 +10,7 @@ import argparse
 import json
 import math
 import sys
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
@@ -253,19 +254,51 @@ def _build_sweep(p: argparse.ArgumentParser) -> None:
     _add_run_options(p)
     p.add_argument("--set", dest="overrides", metavar="NAME=V1,V2,...", action="append",
                    default=[], help="a grid axis (repeatable; the first varies slowest), "
-                                    "e.g. payload=0,200,400,600 beta_e=1e9,2e9")
+                                    "e.g. payload=0,200,400,600 beta_e=1e9,2e9; with --samples: "
+                                    "NAME=LO:HI ranges or NAME=VALUE fixed values")
+    p.add_argument("--samples", type=_positive_int, default=None, metavar="N",
+                   help="Monte Carlo: N points with payload and beta_e (and any --set range) "
+                        "drawn uniformly within bounds (payload 0-600 kg, beta_e 1e9-2e9 Pa)")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="Monte Carlo seed")
+    p.add_argument("--spec-settling", type=_degrees, default=2.5, metavar="S",
+                   help="settling-time spec of the summary, seconds (default 2.5)")
     p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
                    help="processes (default: the cores available)")
-    _add_json(p, "the list of simulate records, in grid order")
-    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.add_argument("--engine", choices=("local", "dask"), default="local",
+                   help="local process pool (default) or dask.distributed (mjflex[dask])")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="with --engine dask: an existing scheduler, e.g. tcp://10.0.0.5:8786 "
+                        "(default: start a LocalCluster on 127.0.0.1)")
+    _add_json(p, "the list of simulate records, in input order")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from mjflex.sweep import default_workers, grid, parse_grid, run_many, specs_for
+    from mjflex.sweep import (
+        Progress,
+        default_workers,
+        grid,
+        monte_carlo,
+        parse_grid,
+        parse_ranges,
+        run_many,
+        specs_for,
+        summarize,
+    )
 
     _check_writable(args.json)
-    axes = parse_grid(args.overrides)
-    points = grid(axes) if axes else [{}]
+    if args.scheduler and args.engine != "dask":
+        raise UsageError("--scheduler needs --engine dask")
+    if args.seed < 0:
+        raise UsageError(f"--seed must be >= 0, got {args.seed}")
+    if not (args.spec_settling > 0):
+        raise UsageError(f"--spec-settling must be > 0 s, got {args.spec_settling:g}")
+    if args.samples is not None:
+        ranges, fixed = parse_ranges(args.overrides)
+        points = [{**fixed, **p} for p in monte_carlo(args.samples, args.seed, ranges)]
+    else:
+        axes = parse_grid(args.overrides)
+        points = grid(axes) if axes else [{}]
     base = _spec_from_args(args, Params())
     specs = specs_for(base, points)
     for spec in specs:
@@ -273,22 +306,27 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             spec.validate()
         except ValueError as exc:
             raise UsageError(str(exc)) from None
-    total = len(specs)
-    done = [0]
-
-    def progress(i: int, rec: dict[str, Any]) -> None:
-        done[0] += 1
-        if not args.quiet:
-            state = "failed" if rec.get("failed") else (
-                f"ts {rec['settling_time_s']:.3g} s" if rec.get("settling_time_s") is not None
-                else "never settled")
-            print(f"[{done[0]}/{total}] {points[i] or 'base'}: {state}", file=sys.stderr)
-
-    records = run_many(specs, workers=args.workers or default_workers(), on_result=progress)
+    if args.engine == "dask":
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise UsageError("--engine dask needs dask.distributed: "
+                             "pip install 'mjflex[dask]'") from None
+    progress = None if args.quiet else Progress(len(specs))
+    start = time.perf_counter()
+    records = run_many(specs, workers=args.workers or default_workers(), on_result=progress,
+                       engine=args.engine, scheduler=args.scheduler)
+    wall = time.perf_counter() - start
     write_json(args.json, records)
-    failed = sum(1 for r in records if r.get("failed"))
+    summary = summarize(records, args.spec_settling)
     if not args.quiet and args.json != "-":
-        print(f"{total} points, {failed} failed")
+        w = summary.get("worst", {})
+        print(f"{summary['points']} points in {wall:.1f} s ({summary['points'] / wall:.2f} "
+              f"points/s, {args.engine}), {summary['failed']} failed; "
+              f"{summary['settled_within_spec']} ({100 * summary['fraction_within_spec']:.0f} %) "
+              f"settle within {args.spec_settling:g} s; worst: point {w.get('index')} "
+              f"(payload {w.get('payload')}, beta_e {w.get('beta_e')}): "
+              f"ts {w.get('settling_time_s')}, {w.get('failure') or ''}".rstrip(", "))
     return 0
 
 

@@ -1,6 +1,8 @@
-"""Many rollouts: a grid of parameter overrides run on a process pool, results in input order.
+"""Many rollouts: a grid or Monte Carlo sample of parameter overrides, run on a local process
+pool or a Dask cluster, results in input order.
 
-A point that raises is reported (``failed: true`` and the error) without losing the others.
+A point that raises is reported (``failed: true`` and the error) without losing the others; on
+Dask a point whose worker dies is retried once on another worker, then reported as failed.
 
     from mjflex.sweep import grid, run_many
     specs = [RunSpec(params=Params().replace(**point)) for point in grid({"payload": [0, 600]})]
@@ -10,16 +12,25 @@ A point that raises is reported (``failed: true`` and the error) without losing 
 from __future__ import annotations
 
 import itertools
+import math
 import os
+import sys
+import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import replace
 from typing import Any
 
+import numpy as np
+
 from mjflex.params import ParamError, parse_assignments
 from mjflex.simulate import RunSpec, record, run
 
-__all__ = ["grid", "parse_grid", "run_many", "run_one_record", "specs_for", "default_workers"]
+__all__ = ["grid", "parse_grid", "parse_ranges", "monte_carlo", "run_many", "run_one_record",
+           "specs_for", "default_workers", "Progress", "summarize", "MC_BOUNDS", "ENGINES"]
+
+ENGINES = ("local", "dask")
+MC_BOUNDS = {"payload": (0.0, 600.0), "beta_e": (1.0e9, 2.0e9)}  # Table 1 ranges
 
 
 def parse_grid(items: Sequence[str]) -> dict[str, list[Any]]:
@@ -32,6 +43,61 @@ def parse_grid(items: Sequence[str]) -> dict[str, list[Any]]:
         values = [parse_assignments([f"{name.strip()}={v}"])[name.strip()]
                   for v in text.split(",")]
         out[name.strip()] = values
+    return out
+
+
+def parse_ranges(items: Sequence[str]) -> tuple[dict[str, tuple[float, float]], dict[str, Any]]:
+    """Monte Carlo ``--set`` items: ``NAME=LO:HI`` ranges and ``NAME=VALUE`` fixed values."""
+    ranges: dict[str, tuple[float, float]] = {}
+    fixed: dict[str, Any] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if ":" in text:
+            lo_text, _, hi_text = text.partition(":")
+            lo = parse_assignments([f"{name}={lo_text}"])[name]
+            hi = parse_assignments([f"{name}={hi_text}"])[name]
+            if not isinstance(lo, float) or not isinstance(hi, float) or not lo <= hi:
+                raise ParamError(f"--set {name}=LO:HI needs numbers with LO <= HI, got {text!r}")
+            ranges[name] = (lo, hi)
+        else:
+            fixed.update(parse_assignments([item]))
+    return ranges, fixed
+
+
+def monte_carlo(samples: int, seed: int,
+                ranges: dict[str, tuple[float, float]] | None = None) -> list[dict[str, Any]]:
+    """``samples`` points drawn uniformly within bounds: payload and β_e over their Table 1
+    ranges (:data:`MC_BOUNDS`) unless ``ranges`` overrides them, plus every extra range.
+    The same seed gives the same points (numpy's PCG64, names in sorted order)."""
+    if samples < 1:
+        raise ValueError(f"samples must be >= 1, got {samples}")
+    bounds = {**MC_BOUNDS, **(ranges or {})}
+    rng = np.random.default_rng(seed)
+    names = sorted(bounds)
+    draws = {n: rng.uniform(bounds[n][0], bounds[n][1], samples) for n in names}
+    return [{n: float(draws[n][i]) for n in names} for i in range(samples)]
+
+
+def summarize(records: list[dict[str, Any]], settling_spec: float) -> dict[str, Any]:
+    """Worst case and the fraction of points that settle within ``settling_spec`` seconds."""
+    def ts(r: dict[str, Any]) -> float:
+        v = r.get("settling_time_s")
+        return math.inf if r.get("failed") or v is None else float(v)
+
+    worst = max(range(len(records)), key=lambda i: ts(records[i])) if records else None
+    ok = sum(ts(r) <= settling_spec for r in records)
+    out: dict[str, Any] = {"points": len(records), "settling_spec_s": settling_spec,
+                           "settled_within_spec": ok,
+                           "fraction_within_spec": ok / len(records) if records else None,
+                           "failed": sum(bool(r.get("failed")) for r in records)}
+    if worst is not None:
+        w = records[worst]
+        out["worst"] = {"index": worst, "settling_time_s": w.get("settling_time_s"),
+                        "overshoot_pct": w.get("overshoot_pct"),
+                        "failure": w.get("failure"),
+                        "payload": w.get("params", {}).get("payload"),
+                        "beta_e": w.get("params", {}).get("beta_e")}
     return out
 
 
@@ -54,14 +120,22 @@ def run_one_record(spec: RunSpec) -> dict[str, Any]:
 
 def run_many(specs: Iterable[RunSpec], workers: int = 1,
              fn: Callable[[RunSpec], Any] = run_one_record,
-             on_result: Callable[[int, Any], None] | None = None) -> list[Any]:
-    """``fn`` over ``specs`` on ``workers`` processes (1: in this process), in input order.
+             on_result: Callable[[int, Any], None] | None = None, *, engine: str = "local",
+             scheduler: str | None = None) -> list[Any]:
+    """``fn`` over ``specs``, results in input order.
 
-    ``on_result(index, result)`` is called as each result arrives (for progress lines).
+    ``engine="local"``: ``workers`` processes (1: in this process). ``engine="dask"``: a
+    ``dask.distributed`` cluster, a new ``LocalCluster`` of ``workers`` single-threaded
+    processes on 127.0.0.1, or the existing scheduler at ``scheduler``. ``on_result(index,
+    result)`` is called as each result arrives (progress).
     """
     specs = list(specs)
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
+    if engine == "dask":
+        return _run_dask(specs, workers, fn, on_result, scheduler)
     results: list[Any] = [None] * len(specs)
     if workers == 1 or len(specs) <= 1:
         for i, spec in enumerate(specs):
@@ -77,6 +151,71 @@ def run_many(specs: Iterable[RunSpec], workers: int = 1,
             if on_result:
                 on_result(i, results[i])
     return results
+
+
+def _lost(spec: RunSpec, exc: BaseException) -> dict[str, Any]:
+    return {"failed": True, "failure": f"lost: {type(exc).__name__}: {exc}",
+            "params": {**spec.params.flat(), "controller": spec.controller, "plant": spec.plant}}
+
+
+def _run_dask(specs: list[RunSpec], workers: int, fn: Callable[[RunSpec], Any],
+              on_result: Callable[[int, Any], None] | None, scheduler: str | None) -> list[Any]:
+    try:
+        import dask
+        from distributed import Client, LocalCluster
+        from distributed import as_completed as dask_completed
+    except ImportError:
+        raise RuntimeError("the dask engine needs dask.distributed: "
+                           "pip install 'mjflex[dask]'") from None
+    results: list[Any] = [None] * len(specs)
+    # A dying worker's task is rescheduled once on another worker, then reported.
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+        if scheduler:
+            cluster = None
+            client = Client(scheduler, timeout="10s")
+        else:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   host="127.0.0.1", dashboard_address=None)
+            client = Client(cluster)
+        try:
+            futures = [client.submit(fn, spec, pure=False) for spec in specs]
+            index = {f.key: i for i, f in enumerate(futures)}
+            for fut in dask_completed(futures):
+                i = index[fut.key]
+                try:
+                    results[i] = fut.result()
+                except Exception as exc:  # noqa: BLE001 - KilledWorker and the like
+                    results[i] = _lost(specs[i], exc)
+                if on_result:
+                    on_result(i, results[i])
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    return results
+
+
+class Progress:
+    """A one-line text progress bar on a stream (rewritten in place when it is a terminal)."""
+
+    def __init__(self, total: int, stream=None, width: int = 30) -> None:
+        self.total, self.done, self.failed, self.width = total, 0, 0, width
+        self.stream = stream if stream is not None else sys.stderr
+        self.start = time.perf_counter()
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+
+    def __call__(self, index: int, result: Any) -> None:
+        self.done += 1
+        self.failed += bool(isinstance(result, dict) and result.get("failed"))
+        elapsed = time.perf_counter() - self.start
+        eta = elapsed / self.done * (self.total - self.done)
+        filled = int(self.width * self.done / max(self.total, 1))
+        line = (f"[{'#' * filled}{'.' * (self.width - filled)}] {self.done}/{self.total} "
+                f"points, {self.failed} failed, {elapsed:.0f} s elapsed, ETA {eta:.0f} s")
+        end = "\r" if self.tty and self.done < self.total else "\n"
+        if self.tty or self.done == self.total or self.done % max(1, self.total // 20) == 0:
+            self.stream.write(line + end)
+            self.stream.flush()
 
 
 def default_workers() -> int:
