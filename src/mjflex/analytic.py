@@ -23,16 +23,54 @@ Li & Khajepour, J. Sound Vib. 280 (2005) 759-775, Eqs. 2-13, 17-19.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from mjflex._jit import jit
 from mjflex.beam import mode_integrals, mode_shape
 from mjflex.hydraulics import CylinderGeometry, HydraulicCylinder, joint_torque
 from mjflex.params import Params
 
 __all__ = ["ArmModel", "StaticEquilibrium", "AnalyticArm", "static_equilibrium"]
+
+
+@jit
+def arm_terms(c: tuple, theta: float, q1: float, theta_dot: float,
+              q1_dot: float) -> tuple[float, float, float, float, float]:
+    """``(α0, γ1, α1, v0, v1)`` of Eqs. 12-13 (corrected, or printed when ``c[7]``) plus the
+    modal damping c1 q̇1 in v1; ``c`` is :attr:`ArmModel.coef`."""
+    j0, a1, g1, gmom, gmod, k1, c1, printed, gp = c
+    a0 = j0 + a1 * q1 * q1
+    cs, sn = math.cos(theta), math.sin(theta)
+    if printed != 0.0:
+        v0 = 2.0 * theta_dot * q1_dot * a1 + gp * cs
+        v1 = k1 * q1 - theta_dot**2 * q1 * a1
+    else:
+        v0 = 2.0 * theta_dot * q1 * q1_dot * a1 + gmom * cs - gmod * sn * q1
+        v1 = k1 * q1 - theta_dot**2 * q1 * a1 + gmod * cs
+    return a0, g1, a1, v0, v1 + c1 * q1_dot
+
+
+@jit
+def arm_accelerations(c: tuple, theta: float, q1: float, theta_dot: float, q1_dot: float,
+                      torque: float, modal_force: float) -> tuple[float, float]:
+    """``(θ̈, q̈1)`` from M q̈ + v = [T_f, R_1] (Eq. 11)."""
+    a0, g1, a1, v0, v1 = arm_terms(c, theta, q1, theta_dot, q1_dot)
+    r0, r1 = torque - v0, modal_force - v1
+    det = a0 * a1 - g1 * g1
+    return (a1 * r0 - g1 * r1) / det, (a0 * r1 - g1 * r0) / det
+
+
+@jit
+def arm_drift_and_input(c: tuple, theta: float, q1: float, theta_dot: float,
+                        q1_dot: float) -> tuple[float, float, float, float]:
+    """``(f3, f4, g3, g4)`` of ẋ = f(x) + g(x) T (Eq. 23)."""
+    a0, g1, a1, v0, v1 = arm_terms(c, theta, q1, theta_dot, q1_dot)
+    det = a0 * a1 - g1 * g1
+    return (-a1 * v0 + g1 * v1) / det, (-a0 * v1 + g1 * v0) / det, a1 / det, -g1 / det
 
 
 @dataclass(frozen=True)
@@ -70,7 +108,8 @@ class ArmModel:
                     g=b.gravity, printed=printed)
         if damping_ratio:
             c1 = 2.0 * damping_ratio * model.clamped_frequency() * model.modal_mass
-            model = cls(**{**model.__dict__, "c1": c1})
+            fields = {k: v for k, v in model.__dict__.items() if k != "coef"}
+            model = cls(**{**fields, "c1": c1})
         return model
 
     @property
@@ -97,34 +136,29 @@ class ArmModel:
         """Flexible frequency with θ locked, ω1 = √(EI D1 / α1) [rad/s] (one-mode model)."""
         return math.sqrt(self.EI * self.D1 / self.modal_mass)
 
+    @functools.cached_property
+    def coef(self) -> tuple[float, ...]:
+        """The model as the flat tuple the compiled functions take: (J + m_p l², α1, γ1,
+        g (m l/2 + m_p l), g (m/l E1 + m_p C1), EI D1, c1, printed, ½ m/l · l g)."""
+        return (self.J + self.m_p * self.length**2, self.modal_mass, self.coupling,
+                self.g * self.gravity_moment, self.g * self.gravity_modal, self.EI * self.D1,
+                self.c1, float(self.printed), 0.5 * self.m_l * self.length * self.g)
+
     def mass_matrix(self, q1: float) -> tuple[float, float, float]:
         """``(α0, γ1, α1)`` of M in Eq. 12."""
-        a1 = self.modal_mass
-        return self.J + self.m_p * self.length**2 + a1 * q1 * q1, self.coupling, a1
+        a0, g1, a1, _, _ = arm_terms(self.coef, 0.0, q1, 0.0, 0.0)
+        return a0, g1, a1
 
     def bias(self, theta: float, q1: float, theta_dot: float,
              q1_dot: float) -> tuple[float, float]:
         """``(v0, v1)`` of Eq. 13 (corrected, or printed if ``self.printed``), plus c1 q̇1."""
-        a1 = self.modal_mass
-        c, s = math.cos(theta), math.sin(theta)
-        if self.printed:
-            v0 = 2.0 * theta_dot * q1_dot * a1 + 0.5 * self.m_l * self.length * self.g * c
-            v1 = self.EI * self.D1 * q1 - theta_dot**2 * q1 * a1
-        else:
-            gm = self.g * self.gravity_modal
-            v0 = (2.0 * theta_dot * q1 * q1_dot * a1 + self.g * self.gravity_moment * c
-                  - gm * s * q1)
-            v1 = self.EI * self.D1 * q1 - theta_dot**2 * q1 * a1 + gm * c
-        return v0, v1 + self.c1 * q1_dot
+        _, _, _, v0, v1 = arm_terms(self.coef, theta, q1, theta_dot, q1_dot)
+        return v0, v1
 
     def accelerations(self, theta: float, q1: float, theta_dot: float, q1_dot: float,
                       torque: float, modal_force: float = 0.0) -> tuple[float, float]:
         """``(θ̈, q̈1)`` from M q̈ + v = [T_f, R_1] (Eq. 11)."""
-        a0, g1, a1 = self.mass_matrix(q1)
-        v0, v1 = self.bias(theta, q1, theta_dot, q1_dot)
-        r0, r1 = torque - v0, modal_force - v1
-        det = a0 * a1 - g1 * g1
-        return (a1 * r0 - g1 * r1) / det, (a0 * r1 - g1 * r0) / det
+        return arm_accelerations(self.coef, theta, q1, theta_dot, q1_dot, torque, modal_force)
 
     def drift_and_input(self, theta: float, q1: float, theta_dot: float,
                         q1_dot: float) -> tuple[float, float, float, float]:
@@ -132,10 +166,7 @@ class ArmModel:
 
         (f3, f4) = −M⁻¹ [v0, v1]ᵀ and (g3, g4) = M⁻¹ [1, 0]ᵀ; f1 = θ̇, f2 = q̇1, g1 = g2 = 0.
         """
-        a0, g1, a1 = self.mass_matrix(q1)
-        v0, v1 = self.bias(theta, q1, theta_dot, q1_dot)
-        det = a0 * a1 - g1 * g1
-        return ((-a1 * v0 + g1 * v1) / det, (-a0 * v1 + g1 * v0) / det, a1 / det, -g1 / det)
+        return arm_drift_and_input(self.coef, theta, q1, theta_dot, q1_dot)
 
     def energy(self, theta: float, q1: float, theta_dot: float, q1_dot: float) -> float:
         """Mechanical energy T + V [J] (Eq. 2, corrected V)."""

@@ -27,6 +27,7 @@ from typing import NamedTuple, Protocol
 import mujoco
 import numpy as np
 
+from mjflex._jit import jit
 from mjflex.analytic import AnalyticArm
 from mjflex.beam import mode_shape
 from mjflex.hydraulics import CylinderGeometry, HydraulicCylinder
@@ -110,18 +111,63 @@ def _theta_of(g: CylinderGeometry, y: float) -> float:
     return math.acos(max(-1.0, min(1.0, c))) - g.alpha
 
 
+@jit
+def chain_deflection(qpos: np.ndarray, qvel: np.ndarray, flex_q: np.ndarray, flex_v: np.ndarray,
+                     seg: np.ndarray, proj: np.ndarray, w: np.ndarray,
+                     wd: np.ndarray) -> tuple[float, float, float, float]:
+    """Transverse deflection w and rate ẇ of the chain at its hinges and tip, normal to the root
+    segment, written into ``w``, ``wd`` (N + 1); returns (q1, q̇1) = (projᵀw, projᵀẇ), the
+    largest |hinge angle| and the largest |joint speed| (divergence checks).
+
+    Hinge j turns body j by the cumulative angle ψ_j = Σ_{i<=j} q_i; the next point lies
+    seg_j further along it: w_{j+1} = w_j + seg_j sin ψ_j, ẇ_{j+1} = ẇ_j + seg_j cos ψ_j ψ̇_j.
+    """
+    psi = 0.0
+    psid = 0.0
+    w[0] = 0.0
+    wd[0] = 0.0
+    biggest = 0.0
+    for j in range(flex_q.size):
+        q = qpos[flex_q[j]]
+        psi += q
+        psid += qvel[flex_v[j]]
+        w[j + 1] = w[j] + seg[j] * math.sin(psi)
+        wd[j + 1] = wd[j] + seg[j] * math.cos(psi) * psid
+        biggest = max(biggest, abs(q))
+    q1 = 0.0
+    q1d = 0.0
+    for j in range(w.size):
+        q1 += proj[j] * w[j]
+        q1d += proj[j] * wd[j]
+    speed = 0.0
+    for j in range(qvel.size):
+        speed = max(speed, abs(qvel[j]))
+    return q1, q1d, biggest, speed
+
+
 def _state_text(names: tuple[str, ...], values) -> str:
     return ", ".join(f"{n}={v:.6g}" for n, v in zip(names, values, strict=True))
 
 
 class MujocoPlant:
-    """The N-link MuJoCo chain driven by the hydraulic cylinder model."""
+    """The N-link MuJoCo chain driven by the hydraulic cylinder model.
+
+    ``compiled=False`` (the reference): the chamber model steps in Python between
+    ``mj_step2``/``mj_step1`` every physics step, pressures held here. ``compiled=True``: the
+    same chamber functions, compiled, run as MuJoCo's user actuator callbacks with the pressures
+    in ``act`` (:mod:`mjflex.compiled`), and MuJoCo steps a whole control tick in C. The
+    trajectories agree to round-off (tested). ``None`` picks compiled when numba is available.
+    """
 
     name = "mujoco"
 
-    def __init__(self, params: Params) -> None:
+    def __init__(self, params: Params, compiled: bool | None = None) -> None:
+        from mjflex import compiled as _compiled
+
         self.params = params
-        self.model, self.tuning = load_model(params)
+        self.compiled = _compiled.available() if compiled is None else bool(compiled)
+        self.model, self.tuning = load_model(params,
+                                             "hydraulic" if self.compiled else "force")
         self.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
         self.data = mujoco.MjData(self.model)
         m = self.model
@@ -153,16 +199,38 @@ class MujocoPlant:
         self.hold_spool = 0.0
         self._cav = 0
         self._bad = int(mujoco.mjtWarning.mjWARN_BADQACC)
+        self._act_adr = int(m.actuator_actadr[self._act])
+        self._w = np.zeros(params.boom.links + 1)
+        self._wd = np.zeros(params.boom.links + 1)
+        self._max_hinge = self._max_speed = self._q1 = self._q1d = 0.0
+        self._moment_k = -1  # index of ∂y/∂θ in the sparse actuator_moment (found at reset)
+        if self.compiled:
+            _compiled.install(self.model, self.data)
 
     # --- state -------------------------------------------------------------------------------
     @property
+    def pressures(self) -> tuple[float, float]:
+        """(P1, P2) [Pa]: plant state, in ``act`` on the compiled path."""
+        if self.compiled:
+            a = self._act_adr
+            return float(self.data.act[a]), float(self.data.act[a + 1])
+        return self._p
+
+    def _set_pressures(self, p: tuple[float, float]) -> None:
+        if self.compiled:
+            self.data.act[self._act_adr:self._act_adr + 2] = p
+        self._p = (float(p[0]), float(p[1]))
+
+    @property
     def cavitation_time(self) -> float:
-        return self._cav * self.dt
+        steps = int(self.data.userdata[0]) if self.compiled else self._cav
+        return steps * self.dt
 
     def get_state(self) -> np.ndarray:
         """(time, qpos, qvel, P1, P2, cavitation steps) as one vector."""
         d = self.data
-        return np.concatenate([[d.time], d.qpos, d.qvel, self._p, [self._cav]])
+        cav = int(d.userdata[0]) if self.compiled else self._cav
+        return np.concatenate([[d.time], d.qpos, d.qvel, self.pressures, [cav]])
 
     def set_state(self, state: np.ndarray) -> None:
         m, d = self.model, self.data
@@ -174,9 +242,11 @@ class MujocoPlant:
         d.time = state[0]
         d.qpos[:] = state[1:1 + m.nq]
         d.qvel[:] = state[1 + m.nq:1 + m.nq + m.nv]
-        self._p = (float(state[-3]), float(state[-2]))
+        self._set_pressures((float(state[-3]), float(state[-2])))
         self._cav = int(state[-1])
-        mujoco.mj_forward(m, d)
+        if self.compiled:
+            d.userdata[0] = state[-1]
+        self._refresh()
 
     # --- equilibrium ----------------------------------------------------------------------------
     def _static_chain(self, theta0: float) -> float:
@@ -209,17 +279,47 @@ class MujocoPlant:
         d = self.data
         mujoco.mj_resetData(self.model, d)
         force = self._static_chain(theta0)
-        self._p, self.hold_spool = self.cylinder.holding_state(force)
+        p, self.hold_spool = self.cylinder.holding_state(force)
+        self._set_pressures(p)
         self._spool = self.hold_spool
         self._cav = 0
-        d.ctrl[self._act] = self.cylinder.force(self._p)
-        mujoco.mj_step1(self.model, d)
+        if self.compiled:
+            d.ctrl[self._act] = self.hold_spool
+            d.userdata[0] = 0.0
+        else:
+            d.ctrl[self._act] = self.cylinder.force(self._p)
+        self._refresh()
+        m = self.model
+        row = slice(d.moment_rowadr[self._act], d.moment_rowadr[self._act]
+                    + d.moment_rownnz[self._act])
+        self._moment_k = int(d.moment_rowadr[self._act]
+                             + np.flatnonzero(d.moment_colind[row] == self._theta_v)[0])
+        assert m.nu == 1
         return self.observe()
+
+    def _refresh(self) -> None:
+        """Make the position- and velocity-dependent quantities current for the state."""
+        if self.compiled:  # positions only: no actuator callbacks, no cavitation counts
+            m, d = self.model, self.data
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
+            mujoco.mj_tendon(m, d)
+            mujoco.mj_transmission(m, d)
+        else:
+            mujoco.mj_step1(self.model, self.data)
 
     # --- stepping ---------------------------------------------------------------------------------
     def advance(self, spool: float) -> Observation:
         """Hold ``spool`` [m] for one control tick; return the observation at its end."""
         m, d = self.model, self.data
+        if self.compiled:
+            d.ctrl[self._act] = spool
+            mujoco.mj_step(m, d, self.steps_per_tick)
+            self._refresh()
+            self._spool = spool
+            obs = self.observe()
+            self._check(obs)
+            return obs
         cyl, dt, tendon, act = self.cylinder, self.dt, self._tendon, self._act
         p = self._p
         for _ in range(self.steps_per_tick):
@@ -237,10 +337,8 @@ class MujocoPlant:
     def _check(self, obs: Observation) -> None:
         d = self.data
         # Beyond these bounds the chain is no longer a boom: stop before MuJoCo's own NaN.
-        if (d.warning[self._bad].number > 0 or not np.all(np.isfinite(d.qvel))
-                or not all(math.isfinite(v) for v in obs)
-                or np.max(np.abs(d.qpos[self._flex_q])) > _MAX_HINGE_ANGLE
-                or np.max(np.abs(d.qvel)) > _MAX_SPEED):
+        if (not self._max_hinge <= _MAX_HINGE_ANGLE or not self._max_speed <= _MAX_SPEED
+                or d.warning[self._bad].number > 0 or not math.isfinite(sum(obs))):
             raise SimulationError(
                 f"simulation diverged at t={d.time:.4f} s: "
                 + _state_text(Observation._fields[1:], obs[1:]))
@@ -254,13 +352,9 @@ class MujocoPlant:
     def deflection(self) -> tuple[np.ndarray, np.ndarray]:
         """Transverse deflection w and rate ẇ at the hinges and the tip, normal to the root."""
         d = self.data
-        q = d.qpos[self._flex_q]
-        qd = d.qvel[self._flex_v]
-        psi = np.cumsum(q)
-        psid = np.cumsum(qd)
-        w = np.concatenate([[0.0], np.cumsum(self._seg * np.sin(psi))])
-        wd = np.concatenate([[0.0], np.cumsum(self._seg * np.cos(psi) * psid)])
-        return w, wd
+        self._q1, self._q1d, self._max_hinge, self._max_speed = chain_deflection(
+            d.qpos, d.qvel, self._flex_q, self._flex_v, self._seg, self._proj, self._w, self._wd)
+        return self._w, self._wd
 
     def boom_geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Body origins (pivot, hinges, tip), pin and base in world coordinates."""
@@ -270,14 +364,15 @@ class MujocoPlant:
 
     def observe(self) -> Observation:
         d = self.data
-        w, wd = self.deflection()
-        force = self.cylinder.force(self._p)
-        arm = d.actuator(self._act).moment[self._theta_v]
+        w, _ = self.deflection()
+        p1, p2 = self.pressures
+        force = self.cylinder.force((p1, p2))
+        arm = d.actuator_moment[self._moment_k]
         return Observation(
             t=float(d.time), theta=float(d.qpos[self._theta_q]),
-            theta_dot=float(d.qvel[self._theta_v]), q1=float(self._proj @ w),
-            q1_dot=float(self._proj @ wd), tip_deflection=float(w[-1]), p1=float(self._p[0]),
-            p2=float(self._p[1]), y=float(d.ten_length[self._tendon]), torque=float(force * arm))
+            theta_dot=float(d.qvel[self._theta_v]), q1=self._q1, q1_dot=self._q1d,
+            tip_deflection=float(w[-1]), p1=p1, p2=p2,
+            y=float(d.ten_length[self._tendon]), torque=float(force * arm))
 
 
 class AnalyticPlant:
@@ -369,10 +464,11 @@ class AnalyticPlant:
                            torque=float(self.arm.torque(self._x)))
 
 
-def make_plant(kind: str, params: Params) -> MujocoPlant | AnalyticPlant:
-    """``"mujoco"`` or ``"analytic"``."""
+def make_plant(kind: str, params: Params, compiled: bool | None = None,
+               ) -> MujocoPlant | AnalyticPlant:
+    """``"mujoco"`` (``compiled`` as :class:`MujocoPlant`) or ``"analytic"``."""
     if kind == "mujoco":
-        return MujocoPlant(params)
+        return MujocoPlant(params, compiled)
     if kind == "analytic":
         return AnalyticPlant(params)
     raise ValueError(f"plant must be mujoco or analytic, got {kind!r}")

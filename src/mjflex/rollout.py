@@ -108,7 +108,9 @@ def rollout(plant: Plant, controller: Controller, *, theta0: float, theta_final:
         spool = float(controller(sensors(obs)))
         _record(rows, ys, k, obs, spool)
         for key, value in controller.diagnostics.items():
-            diag.setdefault(key, np.full(n_ticks + 1, np.nan))[k] = value
+            if key not in diag:
+                diag[key] = np.full(n_ticks + 1, np.nan)
+            diag[key][k] = value
         if on_tick is not None:
             on_tick(obs, spool, controller.diagnostics)
         if every and k % every == 0:

@@ -32,18 +32,20 @@ Krstić, Kanellakopoulos, Kokotović, *Nonlinear and Adaptive Control Design* (1
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from mjflex.analytic import ArmModel
+from mjflex._jit import jit
+from mjflex.analytic import ArmModel, arm_drift_and_input
 from mjflex.controllers.base import Setup
 from mjflex.controllers.model_based import ModelBasedController
 from mjflex.controllers.nominal import BETA_RANGE, PAYLOAD_RANGE, NominalModel
 from mjflex.controllers.surface import CASE_A, check_poles, linearize, place_surface
-from mjflex.hydraulics import chamber_volumes, orifice_factors
+from mjflex.hydraulics import chamber_volumes, cylinder_length_derivatives, orifice_factors
 from mjflex.plant import Observation
 
 __all__ = ["HybridDesign", "design_hybrid", "virtual_torque", "spool_law",
@@ -69,6 +71,15 @@ class HybridDesign:
     payload_hat: float
     beta_hat: float
     tv_rate_torque: str = "measured"  # Ṫ_v predicted with T_f ("measured") or T_v ("printed")
+
+    @functools.cached_property
+    def coef(self) -> tuple[float, ...]:
+        """Flat tuple for the compiled law: (λ1, λ2, λ3, θ_d, q1_d, k, ε, K1, η1, η2, spool
+        limit, 1 if Ṫ_v uses the measured torque)."""
+        lam = self.lam
+        return (lam[0], lam[2], lam[3], self.theta_d, self.q1_d, self.k, self.eps, self.K1,
+                self.eta1, self.eta2, self.spool_limit,
+                1.0 if self.tv_rate_torque == "measured" else 0.0)
 
 
 def design_hybrid(model: NominalModel, theta_d: float, poles=CASE_A, *,
@@ -134,34 +145,86 @@ def _lam_f(arm: ArmModel, lam: np.ndarray, x: np.ndarray) -> float:
     return lam[0] * x[2] + lam[1] * x[3] + lam[2] * f3 + lam[3] * f4
 
 
+# Compiled cores on flat tuples (arm: ArmModel.coef, hyd: NominalModel.hyd_coef, design:
+# HybridDesign.coef); the wrappers below keep the readable signatures.
+
+@jit
+def _virtual_core(c, dz, hz, theta, q1, thd, q1d):
+    lam1, lam2, lam3, theta_d, q1_d, k, eps = dz[0], dz[1], dz[2], dz[3], dz[4], dz[5], dz[6]
+    f3, f4, g3, g4 = arm_drift_and_input(c, theta, q1, thd, q1d)
+    lg = lam2 * g3 + lam3 * g4
+    s = lam1 * (theta - theta_d) + (q1 - q1_d) + lam2 * thd + lam3 * q1d
+    t_su = -(lam1 * thd + q1d + lam2 * f3 + lam3 * f4) / lg
+    t_s = -k * math.tanh(s / eps) * math.copysign(1.0, lg)
+    a1, a2, ps, pr, l0, l1, alpha = hz[0], hz[1], hz[3], hz[4], hz[10], hz[11], hz[12]
+    arm = cylinder_length_derivatives(theta, l0, l1, alpha, 0.0)[1]
+    lo, hi = (pr * a1 - ps * a2) * arm, (ps * a1 - pr * a2) * arm
+    return max(lo, min(hi, t_su + t_s)), s, lg
+
+
+@jit
+def _gradient_core(c, dz, hz, x0, x1, x2, x3):
+    """∂T_v/∂x by central differences, steps 1e-6 rad, 1e-8, 1e-6 rad/s, 1e-6 /s."""
+    g0 = (_virtual_core(c, dz, hz, x0 + 1e-6, x1, x2, x3)[0]
+          - _virtual_core(c, dz, hz, x0 - 1e-6, x1, x2, x3)[0]) / 2e-6
+    g1 = (_virtual_core(c, dz, hz, x0, x1 + 1e-8, x2, x3)[0]
+          - _virtual_core(c, dz, hz, x0, x1 - 1e-8, x2, x3)[0]) / 2e-8
+    g2 = (_virtual_core(c, dz, hz, x0, x1, x2 + 1e-6, x3)[0]
+          - _virtual_core(c, dz, hz, x0, x1, x2 - 1e-6, x3)[0]) / 2e-6
+    g3 = (_virtual_core(c, dz, hz, x0, x1, x2, x3 + 1e-6)[0]
+          - _virtual_core(c, dz, hz, x0, x1, x2, x3 - 1e-6)[0]) / 2e-6
+    return g0, g1, g2, g3
+
+
+@jit
+def _spool_core(c, dz, hz, x0, x1, x2, x3, p1, p2):
+    a1, a2, kq, ps, pr, leakage, beta = hz[0], hz[1], hz[2], hz[3], hz[4], hz[5], hz[6]
+    y_min, y_max, v_dead, l0, l1, alpha = hz[7], hz[8], hz[9], hz[10], hz[11], hz[12]
+    big_k1, eta1, eta2, limit, measured = dz[7], dz[8], dz[9], dz[10], dz[11]
+    t_v, s, lg = _virtual_core(c, dz, hz, x0, x1, x2, x3)
+    d0, d1, d2, d3 = _gradient_core(c, dz, hz, x0, x1, x2, x3)
+    y, y_t, y_tt, _ = cylinder_length_derivatives(x0, l0, l1, alpha, 0.0)
+    force = p1 * a1 - p2 * a2
+    t_f = force * y_t
+    z = t_f - t_v
+    f3, f4, g3, g4 = arm_drift_and_input(c, x0, x1, x2, x3)
+    torque = t_f if measured != 0.0 else t_v
+    # nominal ẋ under that torque (module docstring, D2)
+    tv_dot = d0 * x2 + d1 * x3 + d2 * (f3 + g3 * torque) + d3 * (f4 + g4 * torque)
+    v1, v2 = chamber_volumes(y, a1, a2, y_min, y_max, v_dead)
+    leak = leakage * (p1 - p2)
+    tau1 = y_tt * x2 * force
+    tau2 = -y_t * (a1 / v1 * (a1 * y_t * x2 + leak) + a2 / v2 * (a2 * y_t * x2 + leak))
+    chi3 = tau1 + s * lg - tv_dot
+    bracket = tau2 + chi3 / beta + (big_k1 + eta2) * z + eta1 * z * chi3 * chi3
+    direction = -1.0 if bracket > 0.0 else 1.0
+    og1, og2 = orifice_factors(p1, p2, direction, ps, pr)
+    tau3 = y_t * (a1 / v1 * kq * og1 + a2 / v2 * kq * og2)
+    spool = -bracket / tau3 if tau3 > 0.0 else direction * limit
+    return max(-limit, min(limit, spool)), t_v, s, z, t_f
+
+
 def virtual_torque(model: NominalModel, design: HybridDesign,
                    x: np.ndarray | tuple) -> tuple[float, float, float]:
     """``(T_v, s, λᵀĝ)`` at state ``x`` (Eqs. 25, 26, 30, 33, 47), T_v within the cylinder's
     torque range at P_s."""
-    lam = design.lam
-    theta, q1, thd, q1d = x
-    f3, f4, g3, g4 = model.arm.drift_and_input(theta, q1, thd, q1d)
-    lg = lam[2] * g3 + lam[3] * g4
-    s = (lam[0] * (theta - design.theta_d) + (q1 - design.q1_d) + lam[2] * thd + lam[3] * q1d)
-    t_su = -(lam[0] * thd + q1d + lam[2] * f3 + lam[3] * f4) / lg
-    t_s = -design.k * math.tanh(s / design.eps) * math.copysign(1.0, lg)
-    lo, hi = model.torque_limits(theta)
-    return max(lo, min(hi, t_su + t_s)), s, lg
-
-
-_FD_STEP = np.array([1e-6, 1e-8, 1e-6, 1e-6])  # rad, modal, rad/s, modal/s
+    return _virtual_core(model.arm.coef, design.coef, model.hyd_coef, *map(float, x))
 
 
 def _virtual_gradient(model: NominalModel, design: HybridDesign, x: np.ndarray) -> np.ndarray:
-    """∂T_v/∂x by central differences (steps ``_FD_STEP``; checked in the tests against
-    Richardson-extrapolated differences)."""
-    grad = np.zeros(4)
-    for j in range(4):
-        dx = np.zeros(4)
-        dx[j] = _FD_STEP[j]
-        grad[j] = (virtual_torque(model, design, x + dx)[0]
-                   - virtual_torque(model, design, x - dx)[0]) / (2 * _FD_STEP[j])
-    return grad
+    """∂T_v/∂x by central differences (steps 1e-6 rad, 1e-8, 1e-6 rad/s, 1e-6 /s; checked in
+    the tests against Richardson-extrapolated differences)."""
+    return np.array(_gradient_core(model.arm.coef, design.coef, model.hyd_coef,
+                                   *map(float, x)))
+
+
+def spool_law(model: NominalModel, d: HybridDesign, x: np.ndarray, p1: float,
+              p2: float) -> tuple[float, dict[str, float]]:
+    """The backstepping spool x_v (Eq. 43, corrected) and the signals behind it."""
+    spool, t_v, s, z, t_f = _spool_core(model.arm.coef, d.coef, model.hyd_coef,
+                                        float(x[0]), float(x[1]), float(x[2]), float(x[3]),
+                                        float(p1), float(p2))
+    return spool, {"T_v": t_v, "s": s, "z": z, "T_f": t_f}
 
 
 class HybridBackstepping(ModelBasedController):
@@ -186,33 +249,3 @@ class HybridBackstepping(ModelBasedController):
         out["desired_state"] = "static sag at theta_d (q1_d), zero rates"
         out["torque_limit"] = "T_v within the cylinder torque at P_s"
         return out
-
-
-def spool_law(model: NominalModel, d: HybridDesign, x: np.ndarray, p1: float,
-              p2: float) -> tuple[float, dict[str, float]]:
-    """The backstepping spool x_v (Eq. 43, corrected) and the signals behind it."""
-    h = model.hyd
-    theta, _, thd, _ = x
-    t_v, s, lg = virtual_torque(model, d, x)
-    grad = _virtual_gradient(model, d, x)
-    y, y_t, y_tt, _ = model.geometry.derivatives(theta)
-    force = p1 * h.area_bore - p2 * h.area_rod
-    t_f = force * y_t
-    z = t_f - t_v
-    f3, f4, g3, g4 = model.arm.drift_and_input(*x)
-    torque = t_f if d.tv_rate_torque == "measured" else t_v
-    xdot = (x[2], x[3], f3 + g3 * torque, f4 + g4 * torque)  # nominal ẋ (module docstring)
-    v1, v2 = chamber_volumes(y, h.area_bore, h.area_rod, model.geometry.y_min,
-                             model.geometry.y_max, h.dead_volume)
-    leak = h.leakage * (p1 - p2)
-    tau1 = y_tt * thd * force
-    tau2 = -y_t * (h.area_bore / v1 * (h.area_bore * y_t * thd + leak)
-                   + h.area_rod / v2 * (h.area_rod * y_t * thd + leak))
-    chi3 = tau1 + s * lg - float(grad @ xdot)
-    bracket = tau2 + chi3 / h.beta_e + (d.K1 + d.eta2) * z + d.eta1 * z * chi3 * chi3
-    direction = -1.0 if bracket > 0.0 else 1.0
-    g1, g2 = orifice_factors(p1, p2, direction, h.supply_pressure, h.tank_pressure)
-    tau3 = y_t * (h.area_bore / v1 * h.flow_gain * g1 + h.area_rod / v2 * h.flow_gain * g2)
-    spool = -bracket / tau3 if tau3 > 0.0 else direction * d.spool_limit
-    spool = max(-d.spool_limit, min(d.spool_limit, spool))
-    return spool, {"T_v": t_v, "s": s, "z": z, "T_f": t_f}

@@ -25,7 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import linalg
 
-from mjflex.analytic import ArmModel
+from mjflex._jit import jit
+from mjflex.analytic import ArmModel, arm_drift_and_input
 from mjflex.controllers.surface import linearize
 
 __all__ = ["identify_payload", "calibrate_stiffness", "ObserverDesign", "design_observer",
@@ -95,6 +96,35 @@ def design_observer(arm: ArmModel, theta_d: float, q1_d: float, dt: float, *,
                           sigma_tip, dt)
 
 
+@jit
+def _observer_core(c, gain, x, have_torque, u, dt, theta, tip, c1):
+    """One tick of :class:`ModalObserver` in place on ``x``: RK4 (two substeps) of the nominal
+    model under the held torque ``u``, then the Kalman correction on (θ, w)."""
+    if have_torque:
+        h = dt / 2
+        for _ in range(2):
+            f3, f4, g3, g4 = arm_drift_and_input(c, x[0], x[1], x[2], x[3])
+            k1 = (x[2], x[3], f3 + g3 * u, f4 + g4 * u)
+            y0, y1, y2, y3 = (x[0] + 0.5 * h * k1[0], x[1] + 0.5 * h * k1[1],
+                              x[2] + 0.5 * h * k1[2], x[3] + 0.5 * h * k1[3])
+            f3, f4, g3, g4 = arm_drift_and_input(c, y0, y1, y2, y3)
+            k2 = (y2, y3, f3 + g3 * u, f4 + g4 * u)
+            y0, y1, y2, y3 = (x[0] + 0.5 * h * k2[0], x[1] + 0.5 * h * k2[1],
+                              x[2] + 0.5 * h * k2[2], x[3] + 0.5 * h * k2[3])
+            f3, f4, g3, g4 = arm_drift_and_input(c, y0, y1, y2, y3)
+            k3 = (y2, y3, f3 + g3 * u, f4 + g4 * u)
+            y0, y1, y2, y3 = (x[0] + h * k3[0], x[1] + h * k3[1], x[2] + h * k3[2],
+                              x[3] + h * k3[3])
+            f3, f4, g3, g4 = arm_drift_and_input(c, y0, y1, y2, y3)
+            k4 = (y2, y3, f3 + g3 * u, f4 + g4 * u)
+            for i in range(4):
+                x[i] = x[i] + h / 6.0 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i])
+    e0 = theta - x[0]
+    e1 = tip - c1 * x[1]
+    for i in range(4):
+        x[i] = x[i] + (gain[i, 0] * e0 + gain[i, 1] * e1)
+
+
 class ModalObserver:
     """x̂ of the one-mode model: predict with the nonlinear model under the measured torque
     (RK4, two substeps per tick), correct with the steady-state Kalman gain on (θ, w)."""
@@ -103,26 +133,15 @@ class ModalObserver:
         self.arm = arm
         self.design = design
         self.x = np.array(x0, dtype=float)
-        self._torque = None
-
-    def _rhs(self, x: np.ndarray, torque: float) -> np.ndarray:
-        f3, f4, g3, g4 = self.arm.drift_and_input(*x)
-        return np.array([x[2], x[3], f3 + g3 * torque, f4 + g4 * torque])
+        self._torque = 0.0
+        self._started = False
+        self._gain = np.ascontiguousarray(design.gain, dtype=float)
 
     def update(self, theta: float, tip_deflection: float, torque: float) -> np.ndarray:
         """Advance to this tick with last tick's torque, then correct with the measured θ and w;
         ``torque`` (from the measured pressures) drives the next prediction."""
-        if self._torque is not None:
-            h = self.design.dt / 2
-            x, u = self.x, self._torque
-            for _ in range(2):
-                k1 = self._rhs(x, u)
-                k2 = self._rhs(x + 0.5 * h * k1, u)
-                k3 = self._rhs(x + 0.5 * h * k2, u)
-                k4 = self._rhs(x + h * k3, u)
-                x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-            self.x = x
-        innovation = np.array([theta - self.x[0], tip_deflection - self.arm.C1 * self.x[1]])
-        self.x = self.x + self.design.gain @ innovation
-        self._torque = torque
+        _observer_core(self.arm.coef, self._gain, self.x, self._started, self._torque,
+                       self.design.dt, float(theta), float(tip_deflection), self.arm.C1)
+        self._torque = float(torque)
+        self._started = True
         return self.x

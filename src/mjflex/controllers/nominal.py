@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 from mjflex.analytic import AnalyticArm, ArmModel
 from mjflex.hydraulics import CylinderGeometry
 from mjflex.params import HydraulicParams, Params
@@ -24,6 +26,14 @@ class NominalModel:
         self.hyd: HydraulicParams = self.params.hydraulics
         self.geometry = CylinderGeometry.from_params(self.params.boom, self.hyd)
         self._analytic = AnalyticArm(self.params, arm=self.arm)
+
+    @functools.cached_property
+    def hyd_coef(self) -> tuple[float, ...]:
+        """Flat tuple for the compiled law: (A_bore, A_rod, k_q, P_s, P_r, C_im, β̂_e, y_min,
+        y_max, V_dead, l0, l1, α)."""
+        h, g = self.hyd, self.geometry
+        return (h.area_bore, h.area_rod, h.flow_gain, h.supply_pressure, h.tank_pressure,
+                h.leakage, h.beta_e, g.y_min, g.y_max, h.dead_volume, g.l0, g.l1, g.alpha)
 
     def sag(self, theta: float) -> float:
         """Static q1 at ``theta`` (the target's sag, ERRATA 'desired state')."""

@@ -7,9 +7,12 @@ Li & Khajepour, J. Sound Vib. 280 (2005) 759-775, Eqs. 6, 16-19.
 
 from __future__ import annotations
 
+from mjflex._jit import jit
+
 __all__ = ["pressure_rates", "cylinder_force", "joint_torque", "clamp_pressures"]
 
 
+@jit
 def pressure_rates(p1: float, p2: float, q1: float, q2: float, y_dot: float, v1: float,
                    v2: float, area_bore: float, area_rod: float, leakage: float, beta_e: float,
                    tank_pressure: float | None = None) -> tuple[float, float]:
@@ -33,17 +36,20 @@ def pressure_rates(p1: float, p2: float, q1: float, q2: float, y_dot: float, v1:
     return dp1, dp2
 
 
+@jit
 def clamp_pressures(p1: float, p2: float, tank_pressure: float) -> tuple[float, float, bool]:
     """Project pressures onto ``[P_r, ∞)`` after a step; the flag says whether the clamp acted."""
     clamped = p1 < tank_pressure or p2 < tank_pressure
     return max(p1, tank_pressure), max(p2, tank_pressure), clamped
 
 
+@jit
 def cylinder_force(p1: float, p2: float, area_bore: float, area_rod: float) -> float:
     """Piston force F = P1 A_bore − P2 A_rod [N], positive extending (Eq. 19)."""
     return p1 * area_bore - p2 * area_rod
 
 
+@jit
 def joint_torque(force: float, moment_arm: float) -> float:
     """Joint torque T_f = F ∂y/∂θ [N·m] (Eq. 6)."""
     return force * moment_arm

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from mjflex._jit import jit
 from mjflex.params import BoomParams, HydraulicParams
 
 __all__ = [
@@ -26,6 +27,7 @@ __all__ = [
 ]
 
 
+@jit
 def cylinder_length(theta: float, l0: float, l1: float, alpha: float, u: float = 0.0) -> float:
     """Actuator length y between base and pin [m] (Eq. 8, plus the pin offset u for ``beam``).
 
@@ -35,6 +37,7 @@ def cylinder_length(theta: float, l0: float, l1: float, alpha: float, u: float =
     return math.sqrt(l1 * l1 + l0 * l0 - 2.0 * l1 * l0 * c + u * u + 2.0 * l0 * u * s)
 
 
+@jit
 def cylinder_length_derivatives(theta: float, l0: float, l1: float, alpha: float,
                                 u: float = 0.0) -> tuple[float, float, float, float]:
     """``(y, ∂y/∂θ, ∂²y/∂θ², ∂y/∂u)`` of :func:`cylinder_length`.
@@ -57,6 +60,7 @@ def stroke_limits(boom: BoomParams, hyd: HydraulicParams) -> tuple[float, float]
             cylinder_length(hyd.theta_max, boom.l0, boom.l1, boom.alpha))
 
 
+@jit
 def chamber_volumes(y: float, area_bore: float, area_rod: float, y_min: float, y_max: float,
                     dead_volume: float) -> tuple[float, float]:
     """Chamber volumes ``(V1, V2)`` [m³] (ERRATA: the paper does not give them).

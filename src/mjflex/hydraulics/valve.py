@@ -14,9 +14,12 @@ from __future__ import annotations
 
 import math
 
+from mjflex._jit import jit
+
 __all__ = ["orifice_factors", "valve_flows"]
 
 
+@jit
 def orifice_factors(p1: float, p2: float, spool: float, supply_pressure: float,
                     tank_pressure: float) -> tuple[float, float]:
     """``(g1, g2)`` of Eq. 15 [√Pa], corrected per ERRATA; branch chosen by sign(x_v)."""
@@ -27,6 +30,7 @@ def orifice_factors(p1: float, p2: float, spool: float, supply_pressure: float,
             math.sqrt(max(supply_pressure - p2, 0.0)))
 
 
+@jit
 def valve_flows(p1: float, p2: float, spool: float, flow_gain: float, supply_pressure: float,
                 tank_pressure: float) -> tuple[float, float]:
     """``(Q1, Q2)`` of Eq. 14 [m³/s]: Q1 into chamber 1, Q2 out of chamber 2 (both ∝ x_v)."""

@@ -1,0 +1,179 @@
+"""The chamber model as MuJoCo ``user`` actuator callbacks, compiled with numba.
+
+With these installed, MuJoCo itself integrates the pressures (``act``, actdim = 2) and steps
+``nstep`` physics steps between control ticks in C. The callbacks call the *same* functions as
+the plain-Python plant (:mod:`mjflex.hydraulics`, compiled by ``mjflex._jit``), in the same order:
+
+- ``act_dyn``: (Ṗ1, Ṗ2) from the valve flows, chamber volumes and pressure rates (Eqs. 14-18)
+  at the current y = actuator length and ẏ = actuator velocity, written to ``act_dot``;
+- ``act_gain``: 0;
+- ``act_bias``: the force F(P + dt Ṗ) (Eq. 19) of the *next* pressures, clamped at tank pressure
+  like the Python step (``actearly``), so the mechanics see the same force as in the Python
+  path; MuJoCo's Euler then sets act = clamp(act + dt act_dot) with ``actrange`` (the clamp).
+  Each clamped step adds one to ``userdata[0]`` (cavitation time).
+
+Actuator parameters travel in the model: ``dynprm`` = (β_e, k_q, P_s, P_r, C_im, A_bore, A_rod,
+y_min, y_max, V_dead), ``gainprm[0]`` = clamp on/off, ``biasprm[0]`` = dt. The callbacks find
+mjModel/mjData arrays through the pointer fields of the C structs; their byte offsets are
+located once per process by searching each struct for the address numpy reports for the field.
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+import mujoco
+import numpy as np
+
+from mjflex._jit import HAVE_NUMBA
+from mjflex.hydraulics.chamber import clamp_pressures, cylinder_force, pressure_rates
+from mjflex.hydraulics.geometry import chamber_volumes
+from mjflex.hydraulics.valve import valve_flows
+
+__all__ = ["available", "install", "HYDRAULIC_ACTUATOR_NOTE"]
+
+HYDRAULIC_ACTUATOR_NOTE = "chamber model in MuJoCo user actuator callbacks (mjflex.compiled)"
+
+_MODEL_FIELDS = ("actuator_dynprm", "actuator_gainprm", "actuator_biasprm", "actuator_actadr")
+_DATA_FIELDS = ("act", "act_dot", "ctrl", "actuator_length", "actuator_velocity", "userdata")
+_installed = False
+_offsets: dict[str, int] = {}
+
+
+def available() -> bool:
+    """Whether the compiled path can be used (numba installed and not disabled)."""
+    return HAVE_NUMBA
+
+
+def _find_offset(struct_address: int, target: int, limit_words: int = 1 << 20) -> int:
+    """Byte offset of the pointer field holding ``target`` in the struct at ``struct_address``.
+
+    Reads the struct 512 words at a time and stops at the first match, so it never reads
+    past the field it looks for.
+    """
+    chunk = 512
+    for start in range(0, limit_words, chunk):
+        words = np.ctypeslib.as_array(
+            (ctypes.c_uint64 * chunk).from_address(struct_address + 8 * start))
+        hit = np.flatnonzero(words == target)
+        if hit.size:
+            return 8 * (start + int(hit[0]))
+    raise RuntimeError("pointer field not found in the MuJoCo struct")
+
+
+def _locate(model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, int]:
+    out = {}
+    for name in _MODEL_FIELDS:
+        out[name] = _find_offset(model._address, getattr(model, name).ctypes.data)
+    for name in _DATA_FIELDS:
+        out[name] = _find_offset(data._address, getattr(data, name).ctypes.data)
+    return out
+
+
+def _build(off: dict[str, int]):
+    """Compile the three callbacks for the located field offsets."""
+    import numba
+    from numba import types
+    from numba.extending import intrinsic
+
+    @intrinsic
+    def _f64(typingctx, addr):
+        def codegen(context, builder, sig, args):
+            return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
+        return types.CPointer(types.float64)(addr), codegen
+
+    @intrinsic
+    def _i32(typingctx, addr):
+        def codegen(context, builder, sig, args):
+            return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.int32)))
+        return types.CPointer(types.int32)(addr), codegen
+
+    def word(ptr, offset):
+        return numba.carray(ptr, (offset // 8 + 1,), np.uint64)[offset // 8]
+
+    word = numba.njit(word)
+    o_dyn, o_gain, o_bias = off["actuator_dynprm"], off["actuator_gainprm"], off["actuator_biasprm"]
+    o_adr, o_act, o_dot = off["actuator_actadr"], off["act"], off["act_dot"]
+    o_ctrl, o_len, o_vel = off["ctrl"], off["actuator_length"], off["actuator_velocity"]
+    o_user = off["userdata"]
+    sig = types.float64(types.voidptr, types.voidptr, types.intc)
+
+    @numba.njit
+    def rates(m_ptr, d_ptr, i):
+        dyn = numba.carray(_f64(word(m_ptr, o_dyn)), (10 * (i + 1),))
+        gain = numba.carray(_f64(word(m_ptr, o_gain)), (10 * (i + 1),))
+        adr = numba.carray(_i32(word(m_ptr, o_adr)), (i + 1,))[i]
+        act = numba.carray(_f64(word(d_ptr, o_act)), (adr + 2,))
+        ctrl = numba.carray(_f64(word(d_ptr, o_ctrl)), (i + 1,))
+        length = numba.carray(_f64(word(d_ptr, o_len)), (i + 1,))
+        vel = numba.carray(_f64(word(d_ptr, o_vel)), (i + 1,))
+        b = 10 * i
+        beta, kq, ps, pr, leak = dyn[b], dyn[b + 1], dyn[b + 2], dyn[b + 3], dyn[b + 4]
+        a1, a2, y_min, y_max, v_dead = dyn[b + 5], dyn[b + 6], dyn[b + 7], dyn[b + 8], dyn[b + 9]
+        p1, p2 = act[adr], act[adr + 1]
+        q1, q2 = valve_flows(p1, p2, ctrl[i], kq, ps, pr)
+        v1, v2 = chamber_volumes(length[i], a1, a2, y_min, y_max, v_dead)
+        if gain[b] != 0.0:
+            dp1, dp2 = pressure_rates(p1, p2, q1, q2, vel[i], v1, v2, a1, a2, leak, beta, pr)
+        else:
+            dp1, dp2 = pressure_rates(p1, p2, q1, q2, vel[i], v1, v2, a1, a2, leak, beta)
+        return adr, p1, p2, dp1, dp2
+
+    @numba.cfunc(sig)
+    def act_dyn(m_ptr, d_ptr, i):
+        adr, _, _, dp1, dp2 = rates(m_ptr, d_ptr, i)
+        dot = numba.carray(_f64(word(d_ptr, o_dot)), (adr + 2,))
+        dot[adr] = dp1
+        dot[adr + 1] = dp2
+        return 0.0
+
+    @numba.cfunc(sig)
+    def act_gain(m_ptr, d_ptr, i):
+        return 0.0
+
+    @numba.cfunc(sig)
+    def act_bias(m_ptr, d_ptr, i):
+        dyn = numba.carray(_f64(word(m_ptr, o_dyn)), (10 * (i + 1),))
+        gain = numba.carray(_f64(word(m_ptr, o_gain)), (10 * (i + 1),))
+        bias = numba.carray(_f64(word(m_ptr, o_bias)), (10 * (i + 1),))
+        adr = numba.carray(_i32(word(m_ptr, o_adr)), (i + 1,))[i]
+        act = numba.carray(_f64(word(d_ptr, o_act)), (adr + 2,))
+        dot = numba.carray(_f64(word(d_ptr, o_dot)), (adr + 2,))
+        b = 10 * i
+        dt = bias[b]
+        p1 = act[adr] + dt * dot[adr]
+        p2 = act[adr + 1] + dt * dot[adr + 1]
+        if gain[b] != 0.0:
+            p1, p2, clamped = clamp_pressures(p1, p2, dyn[b + 3])
+            if clamped:
+                user = numba.carray(_f64(word(d_ptr, o_user)), (1,))
+                user[0] += 1.0
+        return cylinder_force(p1, p2, dyn[b + 5], dyn[b + 6])
+
+    return act_dyn, act_gain, act_bias
+
+
+_callbacks = None
+
+
+def install(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    """Install the compiled chamber model as MuJoCo's (process-global) user actuator callbacks.
+
+    They act only on actuators with user dynamics/gain/bias, so force-actuated models in the
+    same process are unaffected. Raises RuntimeError without numba.
+    """
+    global _installed, _callbacks, _offsets
+    if not available():
+        raise RuntimeError("the compiled plant needs numba (pip install numba)")
+    if not _installed:
+        _offsets = _locate(model, data)
+        _callbacks = _build(_offsets)
+        _installed = True
+    else:  # the struct layout is fixed per MuJoCo build: check it once more on this pair
+        for name in _MODEL_FIELDS:
+            assert _find_offset(model._address, getattr(model, name).ctypes.data) == \
+                _offsets[name], name
+    dyn, gain, bias = _callbacks
+    mujoco.set_mjcb_act_dyn(dyn.ctypes)
+    mujoco.set_mjcb_act_gain(gain.ctypes)
+    mujoco.set_mjcb_act_bias(bias.ctypes)

@@ -1,0 +1,120 @@
+"""Issue 7: the compiled closed loop gives the reference trajectories; sweeps on Dask and by
+Monte Carlo."""
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mjflex import compiled
+from mjflex.controllers import OpenLoopStep
+from mjflex.params import Params
+from mjflex.plant import MujocoPlant
+from mjflex.rollout import rollout
+from mjflex.simulate import RunSpec, run
+from mjflex.sweep import monte_carlo, run_many, run_one_record, specs_for, summarize
+
+DATA = Path(__file__).parent / "data" / "reference_runs.npz"
+REFERENCE_RUNS = {"backstepping_mujoco": RunSpec(),
+                  "openloop_mujoco": RunSpec(controller="open-loop"),
+                  "backstepping_analytic": RunSpec(plant="analytic")}
+needs_numba = pytest.mark.skipif(not compiled.available(), reason="numba not installed")
+
+
+@pytest.mark.parametrize("name", list(REFERENCE_RUNS))
+def test_trajectories_unchanged_by_the_speed_work(name):
+    """Against trajectories written by the plain-Python path before the speed work
+    (benchmarks/make_reference.py): equal to round-off (rel 1e-9; measured <= 4e-13)."""
+    ref = np.load(DATA)
+    traj = run(REFERENCE_RUNS[name]).trajectory
+    for sig in ("theta", "theta_dot", "tip_deflection", "spool", "p1", "p2", "torque"):
+        want = ref[f"{name}/{sig}"]
+        np.testing.assert_allclose(getattr(traj, sig), want, rtol=0,
+                                   atol=1e-9 * np.max(np.abs(want)), err_msg=sig)
+
+
+@needs_numba
+@pytest.mark.parametrize("supply", [6e8, 6e6], ids=["Ps-printed", "Ps-6e6-cavitating"])
+def test_compiled_plant_equals_the_python_plant(supply):
+    # The same chamber functions in MuJoCo's callbacks vs between mj_step2/mj_step1: the open
+    # loop is bit-identical (measured), including the clamp and its cavitation count.
+    p = Params().replace(supply_pressure=supply)
+    spool = 1e-3 if supply < 1e7 else None
+    runs = [rollout(MujocoPlant(p, compiled=c), OpenLoopStep(spool=spool),
+                    theta0=math.radians(30), theta_final=math.radians(60), duration=2.0)
+            for c in (False, True)]
+    for sig in ("theta", "p1", "p2", "tip_deflection", "torque"):
+        np.testing.assert_array_equal(getattr(runs[0], sig), getattr(runs[1], sig))
+    assert runs[0].cavitation_time_s == runs[1].cavitation_time_s
+    if supply < 1e7:
+        assert runs[1].cavitation_time_s > 0.0
+
+
+@needs_numba
+def test_compiled_plant_state_round_trip():
+    plant = MujocoPlant(Params(), compiled=True)
+    plant.reset(math.radians(30))
+    for _ in range(10):
+        plant.advance(3e-5)
+    saved = plant.get_state()
+    a = [plant.advance(-1e-5) for _ in range(20)]
+    plant.set_state(saved)
+    b = [plant.advance(-1e-5) for _ in range(20)]
+    assert a == b and plant.pressures == (b[-1].p1, b[-1].p2)
+
+
+# --- sweeps -------------------------------------------------------------------------------------
+
+def _small_grid():
+    base = RunSpec(plant="analytic", controller="open-loop", duration=0.3)
+    return specs_for(base, [{"payload": m} for m in (0.0, 300.0, 600.0)])
+
+
+def _strip(rec):
+    return {k: v for k, v in rec.items() if k != "wall_time_s"}
+
+
+def test_dask_engine_matches_the_local_engine():
+    pytest.importorskip("distributed")
+    specs = _small_grid()
+    local = run_many(specs, workers=2)
+    dask = run_many(specs, workers=2, engine="dask")
+    assert [_strip(r) for r in dask] == [_strip(r) for r in local]
+    assert [r["params"]["payload"] for r in dask] == [0.0, 300.0, 600.0]
+
+
+def _die_on_heavy(spec):
+    """A task that kills its worker process for one point (simulating a lost machine)."""
+    if spec.params.boom.payload == 300.0:
+        os._exit(1)
+    return run_one_record(spec)
+
+
+def test_dask_lost_worker_is_reported_and_the_rest_survive():
+    pytest.importorskip("distributed")
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(__import__(__name__))
+    records = run_many(_small_grid(), workers=2, engine="dask", fn=_die_on_heavy)
+    assert records[1]["failed"] and "lost" in records[1]["failure"]
+    assert not records[0]["failed"] and not records[2]["failed"]
+
+
+def test_monte_carlo_is_reproducible_and_within_bounds():
+    a = monte_carlo(20, seed=7)
+    assert a == monte_carlo(20, seed=7) and a != monte_carlo(20, seed=8)
+    assert all(0 <= p["payload"] <= 600 and 1e9 <= p["beta_e"] <= 2e9 for p in a)
+    extra = monte_carlo(5, seed=1, ranges={"EI": (0.97e8, 1.03e8)})
+    assert all(0.97e8 <= p["EI"] <= 1.03e8 for p in extra)
+
+
+def test_summary_reports_worst_case_and_fraction():
+    recs = [{"settling_time_s": 1.0, "params": {"payload": 1.0}},
+            {"settling_time_s": None, "params": {"payload": 2.0}},
+            {"failed": True, "settling_time_s": None, "failure": "x", "params": {"payload": 3.0}},
+            {"settling_time_s": 2.0, "params": {"payload": 4.0}}]
+    s = summarize(recs, 1.5)
+    assert s["settled_within_spec"] == 1 and s["fraction_within_spec"] == 0.25
+    assert s["failed"] == 1 and s["worst"]["index"] in (1, 2)
