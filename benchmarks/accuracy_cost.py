@@ -1,7 +1,8 @@
-"""Accuracy for cost: N = 5, 10, 20 links at the largest stable timestep of each (halved for
-margin), against the finest run (N = 20 at a quarter of its stable step).
+"""Accuracy for cost: N = 5, 10, 20 links at the largest stable timestep of each, against the
+finest run (N = 20 at a quarter of its stable step).
 
-For each N prints the chain's first-mode frequency error against the exact beam, the largest
+For each N prints the chain's first-mode frequency error against the exact beam at 0 and
+600 kg (the stiffness is tuned at 400 kg, where the error is 0 by construction), the largest
 |θ(t) − θ_ref(t)| of the default closed loop (hybrid controller, case A, 30° -> 60°, 5 s) and the
 wall time of that run, so a user can pick the cheapest model that is accurate enough.
 
@@ -39,20 +40,24 @@ def closed_loop(links: int, dt: float):
 def main() -> None:
     rows = []
     for n in (5, 10, 20):
-        dt_max = stable_dt(n)
-        rows.append((n, dt_max, dt_max / 2))
+        rows.append((n, stable_dt(n)))
     ref_n, ref_dt = 20, rows[-1][1] / 4
     ref = closed_loop(ref_n, ref_dt)
     print(f"reference: N = {ref_n}, dt = {ref_dt:g} s, wall {ref.trajectory.wall_time_s:.2f} s\n")
-    print("| N | stable dt [s] | dt used [s] | first mode error [%] | max |θ − θ_ref| [deg] | "
-          "settling [s] | wall [s] | real-time factor |")
+    print("| N | stable dt [s] | mode error 0 kg [%] | mode error 600 kg [%] | "
+          "max abs(θ − θ_ref) [deg] | settling [s] | wall [s] | real-time factor |")
     print("|---|---|---|---|---|---|---|---|")
-    for n, dt_max, dt in rows:
+    for n, dt in rows:
         res = closed_loop(n, dt)
-        modes = first_mode_report(Params().replace(links=n))
+        e0, e600 = (first_mode_report(Params().replace(links=n, payload=mp))["chain_error_pct"]
+                    for mp in (0.0, 600.0))
+        if res.trajectory.failure:
+            print(f"| {n} | {dt:g} | {e0:+.3f} | {e600:+.3f} | failed: "
+                  f"{res.trajectory.failure[:40]} | | | |")
+            continue
         err = math.degrees(np.max(np.abs(res.trajectory.theta - ref.trajectory.theta)))
         wall = res.trajectory.wall_time_s
-        print(f"| {n} | {dt_max:g} | {dt:g} | {modes['chain_error_pct']:+.3f} | {err:.4f} | "
+        print(f"| {n} | {dt:g} | {e0:+.3f} | {e600:+.3f} | {err:.4f} | "
               f"{res.metrics['settling_time_s']:.3f} | {wall:.2f} | {5.0 / wall:.1f} |")
 
 

@@ -36,8 +36,7 @@ HYDRAULIC_ACTUATOR_NOTE = "chamber model in MuJoCo user actuator callbacks (mjfl
 
 _MODEL_FIELDS = ("actuator_dynprm", "actuator_gainprm", "actuator_biasprm", "actuator_actadr")
 _DATA_FIELDS = ("act", "act_dot", "ctrl", "actuator_length", "actuator_velocity", "userdata")
-_installed = False
-_offsets: dict[str, int] = {}
+_active = None  # (layout, callbacks) in use in this process
 
 
 def available() -> bool:
@@ -70,8 +69,17 @@ def _locate(model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, int]:
     return out
 
 
+def _probe_offsets() -> dict[str, int]:
+    """Offsets in the default hydraulic chain (every mjflex model has its structure)."""
+    from mjflex.mjcf import load_model
+    from mjflex.params import Params
+
+    model, _ = load_model(Params(), "hydraulic")
+    return _locate(model, mujoco.MjData(model))
+
+
 def _build(off: dict[str, int]):
-    """Compile the three callbacks for the located field offsets."""
+    """Compile (uncached) the three callbacks for other field offsets than the probe's."""
     import numba
     from numba import types
     from numba.extending import intrinsic
@@ -153,27 +161,120 @@ def _build(off: dict[str, int]):
     return act_dyn, act_gain, act_bias
 
 
-_callbacks = None
+
+
+if HAVE_NUMBA:
+    import numba
+    from numba import types
+    from numba.extending import intrinsic
+
+    # Offsets of this MuJoCo build, frozen into the compiled (and disk-cached) callbacks; the
+    # cached copy reports the offsets it was built with, checked at install.
+    _OFF = _probe_offsets()
+    O_DYN, O_GAIN, O_BIAS = _OFF["actuator_dynprm"], _OFF["actuator_gainprm"], \
+        _OFF["actuator_biasprm"]
+    O_ADR, O_ACT, O_DOT = _OFF["actuator_actadr"], _OFF["act"], _OFF["act_dot"]
+    O_CTRL, O_LEN, O_VEL = _OFF["ctrl"], _OFF["actuator_length"], _OFF["actuator_velocity"]
+    O_USER = _OFF["userdata"]
+    _SIG = types.float64(types.voidptr, types.voidptr, types.intc)
+
+    @intrinsic
+    def _f64(typingctx, addr):
+        def codegen(context, builder, sig, args):
+            return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
+        return types.CPointer(types.float64)(addr), codegen
+
+    @intrinsic
+    def _i32(typingctx, addr):
+        def codegen(context, builder, sig, args):
+            return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.int32)))
+        return types.CPointer(types.int32)(addr), codegen
+
+    @numba.njit(cache=True)
+    def _word(ptr, offset):
+        return numba.carray(ptr, (offset // 8 + 1,), np.uint64)[offset // 8]
+
+    @numba.njit(cache=True)
+    def _baked_offsets():
+        return (O_DYN, O_GAIN, O_BIAS, O_ADR, O_ACT, O_DOT, O_CTRL, O_LEN, O_VEL, O_USER)
+
+    @numba.njit(cache=True)
+    def _rates(m_ptr, d_ptr, i):
+        dyn = numba.carray(_f64(_word(m_ptr, O_DYN)), (10 * (i + 1),))
+        gain = numba.carray(_f64(_word(m_ptr, O_GAIN)), (10 * (i + 1),))
+        adr = numba.carray(_i32(_word(m_ptr, O_ADR)), (i + 1,))[i]
+        act = numba.carray(_f64(_word(d_ptr, O_ACT)), (adr + 2,))
+        ctrl = numba.carray(_f64(_word(d_ptr, O_CTRL)), (i + 1,))
+        length = numba.carray(_f64(_word(d_ptr, O_LEN)), (i + 1,))
+        vel = numba.carray(_f64(_word(d_ptr, O_VEL)), (i + 1,))
+        b = 10 * i
+        beta, kq, ps, pr, leak = dyn[b], dyn[b + 1], dyn[b + 2], dyn[b + 3], dyn[b + 4]
+        a1, a2, y_min, y_max, v_dead = dyn[b + 5], dyn[b + 6], dyn[b + 7], dyn[b + 8], dyn[b + 9]
+        p1, p2 = act[adr], act[adr + 1]
+        q1, q2 = valve_flows(p1, p2, ctrl[i], kq, ps, pr)
+        v1, v2 = chamber_volumes(length[i], a1, a2, y_min, y_max, v_dead)
+        if gain[b] != 0.0:
+            dp1, dp2 = pressure_rates(p1, p2, q1, q2, vel[i], v1, v2, a1, a2, leak, beta, pr)
+        else:
+            dp1, dp2 = pressure_rates(p1, p2, q1, q2, vel[i], v1, v2, a1, a2, leak, beta)
+        return adr, dp1, dp2
+
+    @numba.cfunc(_SIG, cache=True)
+    def _act_dyn(m_ptr, d_ptr, i):
+        adr, dp1, dp2 = _rates(m_ptr, d_ptr, i)
+        dot = numba.carray(_f64(_word(d_ptr, O_DOT)), (adr + 2,))
+        dot[adr] = dp1
+        dot[adr + 1] = dp2
+        return 0.0
+
+    @numba.cfunc(_SIG, cache=True)
+    def _act_gain(m_ptr, d_ptr, i):
+        return 0.0
+
+    @numba.cfunc(_SIG, cache=True)
+    def _act_bias(m_ptr, d_ptr, i):
+        dyn = numba.carray(_f64(_word(m_ptr, O_DYN)), (10 * (i + 1),))
+        gain = numba.carray(_f64(_word(m_ptr, O_GAIN)), (10 * (i + 1),))
+        bias = numba.carray(_f64(_word(m_ptr, O_BIAS)), (10 * (i + 1),))
+        adr = numba.carray(_i32(_word(m_ptr, O_ADR)), (i + 1,))[i]
+        act = numba.carray(_f64(_word(d_ptr, O_ACT)), (adr + 2,))
+        dot = numba.carray(_f64(_word(d_ptr, O_DOT)), (adr + 2,))
+        b = 10 * i
+        dt = bias[b]
+        p1 = act[adr] + dt * dot[adr]
+        p2 = act[adr + 1] + dt * dot[adr + 1]
+        if gain[b] != 0.0:
+            p1, p2, clamped = clamp_pressures(p1, p2, dyn[b + 3])
+            if clamped:
+                user = numba.carray(_f64(_word(d_ptr, O_USER)), (1,))
+                user[0] += 1.0
+        return cylinder_force(p1, p2, dyn[b + 5], dyn[b + 6])
 
 
 def install(model: mujoco.MjModel, data: mujoco.MjData) -> None:
     """Install the compiled chamber model as MuJoCo's (process-global) user actuator callbacks.
 
     They act only on actuators with user dynamics/gain/bias, so force-actuated models in the
-    same process are unaffected. Raises RuntimeError without numba.
+    same process are unaffected. Raises RuntimeError without numba, or when the struct layout
+    of this model, or the one the cached callbacks were compiled for, differs from the probe's.
     """
-    global _installed, _callbacks, _offsets
+    global _active
     if not available():
         raise RuntimeError("the compiled plant needs numba (pip install numba)")
-    if not _installed:
-        _offsets = _locate(model, data)
-        _callbacks = _build(_offsets)
-        _installed = True
-    else:  # the struct layout is fixed per MuJoCo build: check it once more on this pair
-        for name in _MODEL_FIELDS:
-            assert _find_offset(model._address, getattr(model, name).ctypes.data) == \
-                _offsets[name], name
-    dyn, gain, bias = _callbacks
+    found = _locate(model, data)
+    names = ("actuator_dynprm", "actuator_gainprm", "actuator_biasprm", "actuator_actadr",
+             "act", "act_dot", "ctrl", "actuator_length", "actuator_velocity", "userdata")
+    key = tuple(found[n] for n in names)
+    if _active is not None and _active[0] != key:
+        raise RuntimeError("a hydraulic model with another struct layout is already installed "
+                           "in this process")
+    if _active is None:
+        if found == _OFF and _baked_offsets() == key:
+            callbacks = (_act_dyn, _act_gain, _act_bias)  # compiled once, cached on disk
+        else:
+            callbacks = _build(found)
+        _active = (key, callbacks)
+    dyn, gain, bias = _active[1]
     mujoco.set_mjcb_act_dyn(dyn.ctypes)
     mujoco.set_mjcb_act_gain(gain.ctypes)
     mujoco.set_mjcb_act_bias(bias.ctypes)
