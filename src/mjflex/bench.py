@@ -43,6 +43,7 @@ def benchmark(spec: RunSpec, repeats: int = 3, analytic: bool = True) -> dict[st
     bare = bare_mujoco_seconds(spec, steps, repeats)
     out: dict[str, Any] = {
         "controller": spec.controller,
+        "compiled": results[0].trajectory.meta.get("compiled"),
         "duration_s": spec.duration,
         "steps": steps,
         "closed_loop_s": closed,

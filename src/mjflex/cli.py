@@ -47,22 +47,13 @@ def params_from_args(args: argparse.Namespace) -> Params:
     return Params().replace(**parse_assignments(args.overrides))
 
 
-def _finite(obj: Any) -> Any:
-    """Replace non-finite floats by None so JSON output never holds NaN or Infinity."""
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    return obj
-
-
 def write_json(dest: str | None, obj: Any) -> None:
     """Write ``obj`` as JSON to ``dest`` (``-`` is stdout); an unwritable path is a UsageError."""
     if dest is None:
         return
-    text = json.dumps(_finite(obj), indent=2, allow_nan=False) + "\n"
+    from mjflex.simulate import jsonable
+
+    text = json.dumps(jsonable(obj), indent=2, allow_nan=False) + "\n"
     if dest == "-":
         sys.stdout.write(text)
         return
@@ -365,6 +356,9 @@ def _build_bench(p: argparse.ArgumentParser) -> None:
                    default="backstepping")
     p.add_argument("--duration", type=_degrees, default=5.0, metavar="S")
     p.add_argument("--repeats", type=_positive_int, default=3, metavar="N")
+    p.add_argument("--reference", action="store_true",
+                   help="time the plain-Python plant (chamber model stepped from Python) instead "
+                        "of the compiled one")
     _add_set(p)
     _add_json(p, "the timings")
 
@@ -377,7 +371,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if not (args.duration > 0):
         raise UsageError(f"duration must be > 0 s, got {args.duration:g}")
     res = benchmark(RunSpec(params=params_from_args(args), controller=args.controller,
-                            duration=args.duration), repeats=args.repeats)
+                            duration=args.duration, compiled=False if args.reference else None),
+                    repeats=args.repeats)
     if args.json != "-":
         for key, value in res.items():
             print(f"{key:>26s}  {value:.6g}" if isinstance(value, float) else

@@ -78,91 +78,6 @@ def _probe_offsets() -> dict[str, int]:
     return _locate(model, mujoco.MjData(model))
 
 
-def _build(off: dict[str, int]):
-    """Compile (uncached) the three callbacks for other field offsets than the probe's."""
-    import numba
-    from numba import types
-    from numba.extending import intrinsic
-
-    @intrinsic
-    def _f64(typingctx, addr):
-        def codegen(context, builder, sig, args):
-            return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
-        return types.CPointer(types.float64)(addr), codegen
-
-    @intrinsic
-    def _i32(typingctx, addr):
-        def codegen(context, builder, sig, args):
-            return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.int32)))
-        return types.CPointer(types.int32)(addr), codegen
-
-    def word(ptr, offset):
-        return numba.carray(ptr, (offset // 8 + 1,), np.uint64)[offset // 8]
-
-    word = numba.njit(word)
-    o_dyn, o_gain, o_bias = off["actuator_dynprm"], off["actuator_gainprm"], off["actuator_biasprm"]
-    o_adr, o_act, o_dot = off["actuator_actadr"], off["act"], off["act_dot"]
-    o_ctrl, o_len, o_vel = off["ctrl"], off["actuator_length"], off["actuator_velocity"]
-    o_user = off["userdata"]
-    sig = types.float64(types.voidptr, types.voidptr, types.intc)
-
-    @numba.njit
-    def rates(m_ptr, d_ptr, i):
-        dyn = numba.carray(_f64(word(m_ptr, o_dyn)), (10 * (i + 1),))
-        gain = numba.carray(_f64(word(m_ptr, o_gain)), (10 * (i + 1),))
-        adr = numba.carray(_i32(word(m_ptr, o_adr)), (i + 1,))[i]
-        act = numba.carray(_f64(word(d_ptr, o_act)), (adr + 2,))
-        ctrl = numba.carray(_f64(word(d_ptr, o_ctrl)), (i + 1,))
-        length = numba.carray(_f64(word(d_ptr, o_len)), (i + 1,))
-        vel = numba.carray(_f64(word(d_ptr, o_vel)), (i + 1,))
-        b = 10 * i
-        beta, kq, ps, pr, leak = dyn[b], dyn[b + 1], dyn[b + 2], dyn[b + 3], dyn[b + 4]
-        a1, a2, y_min, y_max, v_dead = dyn[b + 5], dyn[b + 6], dyn[b + 7], dyn[b + 8], dyn[b + 9]
-        p1, p2 = act[adr], act[adr + 1]
-        q1, q2 = valve_flows(p1, p2, ctrl[i], kq, ps, pr)
-        v1, v2 = chamber_volumes(length[i], a1, a2, y_min, y_max, v_dead)
-        if gain[b] != 0.0:
-            dp1, dp2 = pressure_rates(p1, p2, q1, q2, vel[i], v1, v2, a1, a2, leak, beta, pr)
-        else:
-            dp1, dp2 = pressure_rates(p1, p2, q1, q2, vel[i], v1, v2, a1, a2, leak, beta)
-        return adr, p1, p2, dp1, dp2
-
-    @numba.cfunc(sig)
-    def act_dyn(m_ptr, d_ptr, i):
-        adr, _, _, dp1, dp2 = rates(m_ptr, d_ptr, i)
-        dot = numba.carray(_f64(word(d_ptr, o_dot)), (adr + 2,))
-        dot[adr] = dp1
-        dot[adr + 1] = dp2
-        return 0.0
-
-    @numba.cfunc(sig)
-    def act_gain(m_ptr, d_ptr, i):
-        return 0.0
-
-    @numba.cfunc(sig)
-    def act_bias(m_ptr, d_ptr, i):
-        dyn = numba.carray(_f64(word(m_ptr, o_dyn)), (10 * (i + 1),))
-        gain = numba.carray(_f64(word(m_ptr, o_gain)), (10 * (i + 1),))
-        bias = numba.carray(_f64(word(m_ptr, o_bias)), (10 * (i + 1),))
-        adr = numba.carray(_i32(word(m_ptr, o_adr)), (i + 1,))[i]
-        act = numba.carray(_f64(word(d_ptr, o_act)), (adr + 2,))
-        dot = numba.carray(_f64(word(d_ptr, o_dot)), (adr + 2,))
-        b = 10 * i
-        dt = bias[b]
-        p1 = act[adr] + dt * dot[adr]
-        p2 = act[adr + 1] + dt * dot[adr + 1]
-        if gain[b] != 0.0:
-            p1, p2, clamped = clamp_pressures(p1, p2, dyn[b + 3])
-            if clamped:
-                user = numba.carray(_f64(word(d_ptr, o_user)), (1,))
-                user[0] += 1.0
-        return cylinder_force(p1, p2, dyn[b + 5], dyn[b + 6])
-
-    return act_dyn, act_gain, act_bias
-
-
-
-
 if HAVE_NUMBA:
     import numba
     from numba import types
@@ -256,7 +171,8 @@ def install(model: mujoco.MjModel, data: mujoco.MjData) -> None:
 
     They act only on actuators with user dynamics/gain/bias, so force-actuated models in the
     same process are unaffected. Raises RuntimeError without numba, or when the struct layout
-    of this model, or the one the cached callbacks were compiled for, differs from the probe's.
+    of this model, or the one the cached callbacks were compiled for, differs from the probe's
+    (every mjflex chain has the probe's structure).
     """
     global _active
     if not available():
@@ -269,11 +185,12 @@ def install(model: mujoco.MjModel, data: mujoco.MjData) -> None:
         raise RuntimeError("a hydraulic model with another struct layout is already installed "
                            "in this process")
     if _active is None:
-        if found == _OFF and _baked_offsets() == key:
-            callbacks = (_act_dyn, _act_gain, _act_bias)  # compiled once, cached on disk
-        else:
-            callbacks = _build(found)
-        _active = (key, callbacks)
+        if found != _OFF or _baked_offsets() != key:
+            raise RuntimeError(
+                "this model's MuJoCo struct layout differs from the one the compiled callbacks "
+                "were built for (a cached build for another MuJoCo? delete the *.nbi/*.nbc files "
+                "in mjflex's __pycache__); use MujocoPlant(params, compiled=False)")
+        _active = (key, (_act_dyn, _act_gain, _act_bias))
     dyn, gain, bias = _active[1]
     mujoco.set_mjcb_act_dyn(dyn.ctypes)
     mujoco.set_mjcb_act_gain(gain.ctypes)

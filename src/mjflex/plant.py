@@ -168,6 +168,14 @@ class MujocoPlant:
         self.compiled = _compiled.available() if compiled is None else bool(compiled)
         self.model, self.tuning = load_model(params,
                                              "hydraulic" if self.compiled else "force")
+        if self.compiled:
+            try:
+                _compiled.install(self.model, mujoco.MjData(self.model))
+            except RuntimeError:
+                if compiled:  # asked for explicitly
+                    raise
+                self.compiled = False  # fall back to the reference path
+                self.model, self.tuning = load_model(params, "force")
         self.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
         self.data = mujoco.MjData(self.model)
         m = self.model

@@ -14,7 +14,7 @@ import rerun as rr
 from mjflex.figures import paper_figure
 from mjflex.recording import blueprint, log_trajectory
 from mjflex.scenarios import Scenario, paper_scenarios
-from mjflex.simulate import RunResult, RunSpec, record, run
+from mjflex.simulate import RunResult, RunSpec, jsonable, record, run
 from mjflex.sweep import run_many
 
 __all__ = ["reproduce"]
@@ -115,19 +115,9 @@ def reproduce(out: str | Path, *, workers: int = 2, duration: float = 5.0,
                                           {"failed": True, "failure": res})}
                      for (rsi, r), res in zip(jobs, results, strict=True) if rsi == si]})
     summary["wall_time_s"] = time.perf_counter() - start
-    (out / "summary.json").write_text(json.dumps(_finite(summary), indent=2) + "\n")
+    (out / "summary.json").write_text(json.dumps(jsonable(summary), indent=2) + "\n")
     (out / "summary.md").write_text(_markdown(summary, metrics))
     return summary
-
-
-def _finite(obj: Any) -> Any:
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    return obj
 
 
 def _markdown(summary: dict[str, Any], metrics: dict[str, dict[str, Any]]) -> str:

@@ -137,7 +137,8 @@ def rollout(plant: Plant, controller: Controller, *, theta0: float, theta_final:
         params=params.flat(), steps=k * params.sim.steps_per_tick, wall_time_s=wall,
         cavitation_time_s=float(plant.cavitation_time), failure=failure,
         meta={"frames": {"t": np.array(frame_t), "boom": np.array(frame_boom),
-                         "pin": np.array(frame_pin), "base": base}})
+                         "pin": np.array(frame_pin), "base": base},
+              "compiled": bool(getattr(plant, "compiled", False))})
 
 
 def _record(rows: np.ndarray, ys: np.ndarray, k: int, obs: Observation, spool: float) -> None:

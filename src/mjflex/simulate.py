@@ -27,7 +27,7 @@ from mjflex.plant import check_in_stroke, make_plant
 from mjflex.rollout import SIGNALS, Trajectory, rollout
 
 __all__ = ["CONTROLLERS", "PLANTS", "RunSpec", "RunResult", "make_controller", "run", "record",
-           "write_csv"]
+           "write_csv", "jsonable"]
 
 CONTROLLERS = ("backstepping", "sliding-mode", "open-loop")
 PLANTS = ("mujoco", "analytic")
@@ -46,6 +46,7 @@ class RunSpec:
     poles: tuple[complex, ...] = CASE_A
     observer: bool | None = None  # None: on for the MuJoCo plant, off for the analytic one
     identify: bool | None = None  # payload identification + EI calibration; None as observer
+    compiled: bool | None = None  # MuJoCo plant: compiled callbacks (None: if numba is there)
     options: dict[str, Any] = field(default_factory=dict)
 
     def estimation(self) -> tuple[bool, bool]:
@@ -95,7 +96,7 @@ def make_controller(spec: RunSpec) -> Controller:
 def run(spec: RunSpec) -> RunResult:
     """Validate ``spec``, run it, and compute the metrics."""
     spec.validate()
-    plant = make_plant(spec.plant, spec.params)
+    plant = make_plant(spec.plant, spec.params, spec.compiled)
     traj = rollout(plant, make_controller(spec), theta0=spec.theta0, theta_final=spec.theta_final,
                    duration=spec.duration)
     return RunResult(spec, traj, compute_metrics(traj))
@@ -110,6 +111,17 @@ def record(result: RunResult) -> dict[str, Any]:
               "theta_final_deg": math.degrees(traj.theta_final), "duration_s": traj.duration,
               **traj.gains}
     return {**result.metrics, "params": params}
+
+
+def jsonable(obj: Any) -> Any:
+    """``obj`` with non-finite floats replaced by None (JSON null): no NaN in an output file."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    return obj
 
 
 def write_csv(traj: Trajectory, path: str | Path) -> None:
