@@ -189,3 +189,30 @@ def test_holding_state_is_an_equilibrium(params, supply):
 
 def test_force_and_torque(cyl):
     assert cyl.force((3e6, 1e6)) == pytest.approx(3e6 * 0.02 - 1e6 * 0.01)
+
+
+# --- properties over random states (hypothesis) -----------------------------------------------
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_P = st.floats(min_value=0.0, max_value=6e8, allow_nan=False)
+_SPOOL = st.floats(min_value=-1e-3, max_value=1e-3, allow_nan=False)
+
+
+@settings(max_examples=300, deadline=None)
+@given(p1=_P, p2=_P, spool=_SPOOL)
+def test_valve_flow_follows_the_spool_sign(p1, p2, spool):
+    # Eq. 14: both flows have the spool's sign (or vanish); never complex, never NaN.
+    q1, q2 = valve_flows(p1, p2, spool, 0.0063, 6e8, 0.0)
+    assert math.isfinite(q1) and math.isfinite(q2)
+    assert q1 * spool >= 0.0 and q2 * spool >= 0.0
+
+
+@settings(max_examples=200, deadline=None)
+@given(p1=_P, p2=_P, spool=_SPOOL, y_dot=st.floats(min_value=-2.0, max_value=2.0))
+def test_clamped_step_never_goes_below_tank(p1, p2, spool, y_dot):
+    p = Params()
+    cyl = HydraulicCylinder.from_params(p.boom, p.hydraulics)
+    y = cyl.geometry.length(math.radians(45))
+    (n1, n2), _ = cyl.step((p1, p2), spool, y, y_dot, 1e-4)
+    assert n1 >= 0.0 and n2 >= 0.0

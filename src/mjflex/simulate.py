@@ -107,6 +107,7 @@ def record(result: RunResult) -> dict[str, Any]:
     name, plus controller, plant, angles, duration and the controller's gains)."""
     traj = result.trajectory
     params = {**traj.params, "controller": traj.controller, "plant": traj.plant,
+              "compiled": traj.meta.get("compiled", False),
               "theta0_deg": math.degrees(traj.theta0),
               "theta_final_deg": math.degrees(traj.theta_final), "duration_s": traj.duration,
               **traj.gains}
