@@ -31,7 +31,17 @@ import numpy as np
 
 from mjflex._jit import jit
 from mjflex.beam import mode_integrals, mode_shape
-from mjflex.hydraulics import CylinderGeometry, HydraulicCylinder, joint_torque
+from mjflex.hydraulics import (
+    CylinderGeometry,
+    HydraulicCylinder,
+    chamber_volumes,
+    cylinder_force,
+    cylinder_length_derivatives,
+    hydraulic_coef,
+    joint_torque,
+    pressure_rates,
+    valve_flows,
+)
 from mjflex.params import Params
 
 __all__ = ["ArmModel", "StaticEquilibrium", "AnalyticArm", "static_equilibrium"]
@@ -182,6 +192,31 @@ class ArmModel:
         return self.C1 * q1
 
 
+@jit
+def plant_rhs(c: tuple, hz: tuple, phi_pin: float, clamp: bool, theta: float, q1: float,
+              theta_dot: float, q1_dot: float, p1: float, p2: float,
+              spool: float) -> tuple[float, float, float, float, float, float]:
+    """ẋ of the one-mode plant (Eqs. 6, 8, 11, 14-19): the arm under the cylinder's torque T_f
+    and modal force R_1 = F ∂y/∂q1 (zero for the hub mount, ``phi_pin`` = 0), the pressures
+    from the valve flows at y and ẏ; ``c`` = :attr:`ArmModel.coef`, ``hz`` =
+    :func:`~mjflex.hydraulics.hydraulic_coef`."""
+    a1, a2, kq, ps, pr, leak, beta = hz[0], hz[1], hz[2], hz[3], hz[4], hz[5], hz[6]
+    y_min, y_max, v_dead, l0, l1, alpha = hz[7], hz[8], hz[9], hz[10], hz[11], hz[12]
+    y, y_t, _, y_u = cylinder_length_derivatives(theta, l0, l1, alpha, phi_pin * q1)
+    y_q = y_u * phi_pin
+    y_dot = y_t * theta_dot + y_q * q1_dot
+    force = cylinder_force(p1, p2, a1, a2)
+    th_dd, q_dd = arm_accelerations(c, theta, q1, theta_dot, q1_dot, joint_torque(force, y_t),
+                                    force * y_q)
+    f1, f2 = valve_flows(p1, p2, spool, kq, ps, pr)
+    v1, v2 = chamber_volumes(y, a1, a2, y_min, y_max, v_dead)
+    if clamp:
+        dp1, dp2 = pressure_rates(p1, p2, f1, f2, y_dot, v1, v2, a1, a2, leak, beta, pr)
+    else:
+        dp1, dp2 = pressure_rates(p1, p2, f1, f2, y_dot, v1, v2, a1, a2, leak, beta)
+    return theta_dot, q1_dot, th_dd, q_dd, dp1, dp2
+
+
 @dataclass(frozen=True)
 class StaticEquilibrium:
     """The arm at rest at ``theta``: sag, holding force and torque, pressures and spool."""
@@ -213,6 +248,8 @@ class AnalyticArm:
         self.cylinder = HydraulicCylinder(params.hydraulics, self.geometry)
         self.phi_pin = (float(mode_shape(params.boom.l1, params.boom.length))
                         if params.boom.mount == "beam" else 0.0)
+        self.hyd_coef = hydraulic_coef(params.hydraulics, self.geometry)
+        self.clamp = params.hydraulics.pressure_clamp
 
     def kinematics(self, theta: float, q1: float, theta_dot: float,
                    q1_dot: float) -> tuple[float, float, float, float]:
@@ -223,13 +260,9 @@ class AnalyticArm:
 
     def rhs(self, state: np.ndarray | tuple, spool: float) -> tuple[float, ...]:
         """Time derivative of (θ, q1, θ̇, q̇1, P1, P2) at spool position ``spool`` [m]."""
-        theta, q1, theta_dot, q1_dot, p1, p2 = state
-        y, y_dot, y_t, y_q = self.kinematics(theta, q1, theta_dot, q1_dot)
-        force = self.cylinder.force((p1, p2))
-        th_dd, q_dd = self.arm.accelerations(theta, q1, theta_dot, q1_dot,
-                                             joint_torque(force, y_t), force * y_q)
-        dp1, dp2 = self.cylinder.derivatives((p1, p2), spool, y, y_dot)
-        return theta_dot, q1_dot, th_dd, q_dd, dp1, dp2
+        theta, q1, theta_dot, q1_dot, p1, p2 = (float(v) for v in state)
+        return plant_rhs(self.arm.coef, self.hyd_coef, self.phi_pin, self.clamp, theta, q1,
+                         theta_dot, q1_dot, p1, p2, float(spool))
 
     def torque(self, state: np.ndarray | tuple) -> float:
         """Cylinder torque about the pivot T_f = F ∂y/∂θ [N·m] (Eq. 6)."""

@@ -28,7 +28,7 @@ import mujoco
 import numpy as np
 
 from mjflex._jit import jit
-from mjflex.analytic import AnalyticArm
+from mjflex.analytic import AnalyticArm, plant_rhs
 from mjflex.beam import mode_shape
 from mjflex.hydraulics import CylinderGeometry, HydraulicCylinder
 from mjflex.mjcf import ChainTuning, chain_layout, load_model, tune_chain
@@ -143,6 +143,34 @@ def chain_deflection(qpos: np.ndarray, qvel: np.ndarray, flex_q: np.ndarray, fle
     for j in range(qvel.size):
         speed = max(speed, abs(qvel[j]))
     return q1, q1d, biggest, speed
+
+
+@jit
+def rk4_steps(c: tuple, hz: tuple, phi_pin: float, clamp: bool, x: np.ndarray, spool: float,
+              dt: float, n: int) -> int:
+    """``n`` classical RK4 steps of :func:`~mjflex.analytic.plant_rhs` on ``x`` (6,) in place,
+    pressures projected onto [P_r, ∞) after each step when ``clamp``; returns the clamped
+    steps."""
+    pr = hz[4]
+    clamped = 0
+    for _ in range(n):
+        k1 = plant_rhs(c, hz, phi_pin, clamp, x[0], x[1], x[2], x[3], x[4], x[5], spool)
+        k2 = plant_rhs(c, hz, phi_pin, clamp, x[0] + 0.5 * dt * k1[0], x[1] + 0.5 * dt * k1[1],
+                       x[2] + 0.5 * dt * k1[2], x[3] + 0.5 * dt * k1[3],
+                       x[4] + 0.5 * dt * k1[4], x[5] + 0.5 * dt * k1[5], spool)
+        k3 = plant_rhs(c, hz, phi_pin, clamp, x[0] + 0.5 * dt * k2[0], x[1] + 0.5 * dt * k2[1],
+                       x[2] + 0.5 * dt * k2[2], x[3] + 0.5 * dt * k2[3],
+                       x[4] + 0.5 * dt * k2[4], x[5] + 0.5 * dt * k2[5], spool)
+        k4 = plant_rhs(c, hz, phi_pin, clamp, x[0] + dt * k3[0], x[1] + dt * k3[1],
+                       x[2] + dt * k3[2], x[3] + dt * k3[3], x[4] + dt * k3[4],
+                       x[5] + dt * k3[5], spool)
+        for i in range(6):
+            x[i] = x[i] + dt / 6.0 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i])
+        if clamp and (x[4] < pr or x[5] < pr):
+            x[4] = max(x[4], pr)
+            x[5] = max(x[5], pr)
+            clamped += 1
+    return clamped
 
 
 def _state_text(names: tuple[str, ...], values) -> str:
@@ -400,8 +428,6 @@ class AnalyticPlant:
         self._x = np.zeros(6)
         self._t = 0.0
         self._cav = 0
-        hyd = params.hydraulics
-        self._tank = hyd.tank_pressure if hyd.pressure_clamp else None
         self._xs = np.linspace(0.0, params.boom.length, 21)
         self._shape = mode_shape(self._xs, params.boom.length)
 
@@ -428,19 +454,9 @@ class AnalyticPlant:
         return self.observe()
 
     def advance(self, spool: float) -> Observation:
-        rhs, dt = self.arm.rhs, self.dt
-        x = tuple(self._x)
-        for _ in range(self.steps_per_tick):
-            k1 = rhs(x, spool)
-            k2 = rhs(tuple(a + 0.5 * dt * b for a, b in zip(x, k1, strict=True)), spool)
-            k3 = rhs(tuple(a + 0.5 * dt * b for a, b in zip(x, k2, strict=True)), spool)
-            k4 = rhs(tuple(a + dt * b for a, b in zip(x, k3, strict=True)), spool)
-            x = tuple(a + dt / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
-                      for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=True))
-            if self._tank is not None and (x[4] < self._tank or x[5] < self._tank):
-                x = (*x[:4], max(x[4], self._tank), max(x[5], self._tank))
-                self._cav += 1
-        self._x = np.array(x)
+        arm, dt = self.arm, self.dt
+        self._cav += rk4_steps(arm.arm.coef, arm.hyd_coef, arm.phi_pin, arm.clamp, self._x,
+                               float(spool), dt, self.steps_per_tick)
         self._t += self.steps_per_tick * dt
         obs = self.observe()
         if not np.all(np.isfinite(self._x)):

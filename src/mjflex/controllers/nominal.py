@@ -5,7 +5,7 @@ from __future__ import annotations
 import functools
 
 from mjflex.analytic import AnalyticArm, ArmModel
-from mjflex.hydraulics import CylinderGeometry
+from mjflex.hydraulics import CylinderGeometry, hydraulic_coef
 from mjflex.params import HydraulicParams, Params
 
 __all__ = ["NominalModel", "PAYLOAD_RANGE", "BETA_RANGE", "NOMINAL_PAYLOAD", "NOMINAL_BETA"]
@@ -31,9 +31,7 @@ class NominalModel:
     def hyd_coef(self) -> tuple[float, ...]:
         """Flat tuple for the compiled law: (A_bore, A_rod, k_q, P_s, P_r, C_im, β̂_e, y_min,
         y_max, V_dead, l0, l1, α)."""
-        h, g = self.hyd, self.geometry
-        return (h.area_bore, h.area_rod, h.flow_gain, h.supply_pressure, h.tank_pressure,
-                h.leakage, h.beta_e, g.y_min, g.y_max, h.dead_volume, g.l0, g.l1, g.alpha)
+        return hydraulic_coef(self.hyd, self.geometry)
 
     def sag(self, theta: float) -> float:
         """Static q1 at ``theta`` (the target's sag, ERRATA 'desired state')."""

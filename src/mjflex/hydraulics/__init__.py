@@ -11,6 +11,7 @@ from mjflex.hydraulics.geometry import (
     chamber_volumes,
     cylinder_length,
     cylinder_length_derivatives,
+    hydraulic_coef,
     stroke_limits,
 )
 from mjflex.hydraulics.valve import orifice_factors, valve_flows
@@ -24,6 +25,7 @@ __all__ = [
     "cylinder_force",
     "cylinder_length",
     "cylinder_length_derivatives",
+    "hydraulic_coef",
     "joint_torque",
     "orifice_factors",
     "pressure_rates",
