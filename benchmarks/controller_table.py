@@ -24,8 +24,10 @@ HEAD = ["ts [s]", "OS [%]", "err [deg]", "peak w [m]", "resid w [m]", "peak T [k
 
 def _one(job):
     label, ctrl, plant, over, poles = job
+    # raw plant states on both plants (the MuJoCo defaults of issue 5 are switched off here)
     res = run(RunSpec(params=Params().replace(**over), controller=ctrl, plant=plant,
-                      poles=poles, theta0=math.radians(30), theta_final=math.radians(60)))
+                      poles=poles, theta0=math.radians(30), theta_final=math.radians(60),
+                      observer=False, identify=False))
     return label, ctrl, res.metrics
 
 
