@@ -142,6 +142,18 @@ def test_beam_mount_mujoco_matches_analytic_while_the_valve_is_open(beam_runs):
         _frequency(an.t, an.tip_deflection), rel=0.05)
 
 
+def test_beam_mount_envelope_agrees_over_5s_at_the_likely_supply_pressure():
+    """At P_s = 6e6 (ERRATA: the likely intended supply) the pin forces are ~10x smaller and the
+    beam-mount envelopes agree within 15 % over the whole 5 s (measured 13 %), frequency within
+    5 %; θ differs by up to 0.34° (not asserted: the same local-compliance gap)."""
+    p = Params().replace(mount="beam", supply_pressure=6e6)
+    mj, an = _run(MujocoPlant, p), _run(AnalyticPlant, p)
+    ratio = _envelope(mj.t, mj.tip_deflection, 0, 5) / _envelope(an.t, an.tip_deflection, 0, 5)
+    assert np.all(np.abs(ratio - 1) < 0.15), ratio
+    assert _frequency(mj.t, mj.tip_deflection) == pytest.approx(
+        _frequency(an.t, an.tip_deflection), rel=0.05)
+
+
 def test_pin_compliance_explains_the_beam_mount_difference():
     """Static compliance at the pin (x = l1 = 1 m) under a normal point force, against
     P a³ / (3 EI): the N = 10 chain has 75 % of it, the one-mode model 27 % -- so with the
