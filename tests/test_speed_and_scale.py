@@ -118,3 +118,17 @@ def test_summary_reports_worst_case_and_fraction():
     s = summarize(recs, 1.5)
     assert s["settled_within_spec"] == 1 and s["fraction_within_spec"] == 0.25
     assert s["failed"] == 1 and s["worst"]["index"] in (1, 2)
+
+
+def test_monte_carlo_fixed_values_pin_their_parameter():
+    points = monte_carlo(4, seed=2, fixed={"payload": 300.0})
+    assert all(p["payload"] == 300.0 for p in points)
+    assert len({p["beta_e"] for p in points}) == 4
+
+
+def test_a_grid_axis_given_twice_is_refused():
+    from mjflex.params import ParamError
+    from mjflex.sweep import parse_grid
+
+    with pytest.raises(ParamError, match="given twice"):
+        parse_grid(["payload=0,100", "payload=200"])

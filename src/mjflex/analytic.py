@@ -44,7 +44,8 @@ from mjflex.hydraulics import (
 )
 from mjflex.params import Params
 
-__all__ = ["ArmModel", "StaticEquilibrium", "AnalyticArm", "static_equilibrium"]
+__all__ = ["ArmModel", "StaticEquilibrium", "AnalyticArm", "arm_terms", "arm_accelerations",
+           "arm_drift_and_input", "plant_rhs"]
 
 
 @jit
@@ -299,7 +300,3 @@ class AnalyticArm:
         eq = self.equilibrium(theta0)
         return np.array([theta0, eq.q1, 0.0, 0.0, eq.p1, eq.p2])
 
-
-def static_equilibrium(params: Params, theta: float) -> StaticEquilibrium:
-    """Static equilibrium of the corrected one-mode arm at ``theta`` [rad]."""
-    return AnalyticArm(params).equilibrium(theta)

@@ -32,12 +32,14 @@ def bare_mujoco_seconds(spec: RunSpec, steps: int, repeats: int = 3) -> float:
     return best
 
 
-def benchmark(spec: RunSpec, repeats: int = 3, analytic: bool = True) -> dict[str, Any]:
+def benchmark(spec: RunSpec, repeats: int = 3) -> dict[str, Any]:
     """Best-of-``repeats`` closed-loop wall time of ``spec`` on the MuJoCo plant, the same number
-    of bare ``mj_step`` calls, their ratio and the real-time factor; optionally the analytic
-    plant's time for the same run."""
+    of bare ``mj_step`` calls, their ratio and the real-time factor, and the analytic plant's
+    time for the same run. A run that fails raises ValueError."""
     spec = replace(spec, plant="mujoco")
     results = [run(spec) for _ in range(repeats)]
+    if results[0].trajectory.failure:
+        raise ValueError(f"the benchmarked run fails: {results[0].trajectory.failure}")
     closed = min(r.trajectory.wall_time_s for r in results)
     steps = results[0].trajectory.steps
     bare = bare_mujoco_seconds(spec, steps, repeats)
@@ -53,8 +55,7 @@ def benchmark(spec: RunSpec, repeats: int = 3, analytic: bool = True) -> dict[st
         "us_per_step": 1e6 * closed / steps,
         "bare_us_per_step": 1e6 * bare / steps,
     }
-    if analytic:
-        an = run(replace(spec, plant="analytic"))
-        out["analytic_s"] = an.trajectory.wall_time_s
-        out["analytic_realtime_factor"] = spec.duration / an.trajectory.wall_time_s
+    an = run(replace(spec, plant="analytic"))
+    out["analytic_s"] = an.trajectory.wall_time_s
+    out["analytic_realtime_factor"] = spec.duration / an.trajectory.wall_time_s
     return out

@@ -88,12 +88,11 @@ def _build_model(p: argparse.ArgumentParser) -> None:
 
 
 def _cmd_model(args: argparse.Namespace) -> int:
-    from mjflex.mjcf import tune_chain
+    from mjflex.mjcf import write_model
 
-    tuning = tune_chain(params_from_args(args))
+    params = params_from_args(args)
     try:
-        with open(args.out, "w", encoding="utf-8") as fh:
-            fh.write(tuning.xml)
+        tuning = write_model(params, args.out)
     except OSError as exc:
         raise UsageError(f"cannot write {args.out!r}: {exc.strerror}") from None
     print(f"wrote {args.out}: stiffness scale {tuning.stiffness_scale:.6g}, first mode "
@@ -101,7 +100,7 @@ def _cmd_model(args: argparse.Namespace) -> int:
     return 0
 
 
-def _degrees(text: str) -> float:
+def _finite_float(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
@@ -138,11 +137,11 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
 
     p.add_argument("--controller", choices=CONTROLLERS, default="backstepping")
     p.add_argument("--plant", choices=PLANTS, default="mujoco")
-    p.add_argument("--theta0", type=_degrees, default=30.0, metavar="DEG",
+    p.add_argument("--theta0", type=_finite_float, default=30.0, metavar="DEG",
                    help="initial angle, degrees (default 30)")
-    p.add_argument("--theta-final", type=_degrees, default=60.0, metavar="DEG",
+    p.add_argument("--theta-final", type=_finite_float, default=60.0, metavar="DEG",
                    help="target angle, degrees (default 60)")
-    p.add_argument("--duration", type=_degrees, default=5.0, metavar="S",
+    p.add_argument("--duration", type=_finite_float, default=5.0, metavar="S",
                    help="simulated time, seconds (default 5)")
     p.add_argument("--poles", type=_poles, default=None, metavar="P1,P2,P3",
                    help="sliding-surface poles, complex as -3+5j (default case A: -5,-3+5j,-3-5j;"
@@ -152,7 +151,7 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
                         "plant, off for the analytic plant)")
     p.add_argument("--identify", choices=("on", "off"), default=None,
                    help="payload identification + EI calibration at rest (default as --observer)")
-    p.add_argument("--spool", type=_degrees, default=None, metavar="M",
+    p.add_argument("--spool", type=_finite_float, default=None, metavar="M",
                    help="open-loop spool opening, m (default: reach the target in about 1.5 s)")
 
 
@@ -202,7 +201,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     for path in (args.json, args.csv, args.rrd):
         _check_writable(path)
     spec = _spec_from_args(args, params_from_args(args))
-    result = run(spec)
+    try:
+        result = run(spec)
+    except ValueError as exc:  # a design or set-up the parameters do not allow
+        raise UsageError(str(exc)) from None
     rec = record(result)
     if args.csv:
         write_csv(result.trajectory, args.csv)
@@ -251,7 +253,7 @@ def _build_sweep(p: argparse.ArgumentParser) -> None:
                    help="Monte Carlo: N points with payload and beta_e (and any --set range) "
                         "drawn uniformly within bounds (payload 0-600 kg, beta_e 1e9-2e9 Pa)")
     p.add_argument("--seed", type=int, default=0, metavar="S", help="Monte Carlo seed")
-    p.add_argument("--spec-settling", type=_degrees, default=2.5, metavar="S",
+    p.add_argument("--spec-settling", type=_finite_float, default=2.5, metavar="S",
                    help="settling-time spec of the summary, seconds (default 2.5)")
     p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
                    help="processes (default: the cores available)")
@@ -286,7 +288,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         raise UsageError(f"--spec-settling must be > 0 s, got {args.spec_settling:g}")
     if args.samples is not None:
         ranges, fixed = parse_ranges(args.overrides)
-        points = [{**fixed, **p} for p in monte_carlo(args.samples, args.seed, ranges)]
+        points = monte_carlo(args.samples, args.seed, ranges, fixed)
     else:
         axes = parse_grid(args.overrides)
         points = grid(axes) if axes else [{}]
@@ -325,7 +327,7 @@ def _build_reproduce(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
     p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
                    help="processes (default: the cores available)")
-    p.add_argument("--duration", type=_degrees, default=5.0, metavar="S",
+    p.add_argument("--duration", type=_finite_float, default=5.0, metavar="S",
                    help="simulated time per run, seconds (default 5, as the paper)")
 
 
@@ -354,7 +356,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 def _build_bench(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", choices=("backstepping", "sliding-mode", "open-loop"),
                    default="backstepping")
-    p.add_argument("--duration", type=_degrees, default=5.0, metavar="S")
+    p.add_argument("--duration", type=_finite_float, default=5.0, metavar="S")
     p.add_argument("--repeats", type=_positive_int, default=3, metavar="N")
     p.add_argument("--reference", action="store_true",
                    help="time the plain-Python plant (chamber model stepped from Python) instead "
@@ -370,9 +372,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     _check_writable(args.json)
     if not (args.duration > 0):
         raise UsageError(f"duration must be > 0 s, got {args.duration:g}")
-    res = benchmark(RunSpec(params=params_from_args(args), controller=args.controller,
-                            duration=args.duration, compiled=False if args.reference else None),
-                    repeats=args.repeats)
+    try:
+        res = benchmark(RunSpec(params=params_from_args(args), controller=args.controller,
+                                duration=args.duration,
+                                compiled=False if args.reference else None),
+                        repeats=args.repeats)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
     if args.json != "-":
         for key, value in res.items():
             print(f"{key:>26s}  {value:.6g}" if isinstance(value, float) else

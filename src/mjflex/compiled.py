@@ -30,9 +30,7 @@ from mjflex.hydraulics.chamber import clamp_pressures, cylinder_force, pressure_
 from mjflex.hydraulics.geometry import chamber_volumes
 from mjflex.hydraulics.valve import valve_flows
 
-__all__ = ["available", "install", "HYDRAULIC_ACTUATOR_NOTE"]
-
-HYDRAULIC_ACTUATOR_NOTE = "chamber model in MuJoCo user actuator callbacks (mjflex.compiled)"
+__all__ = ["available", "install"]
 
 _MODEL_FIELDS = ("actuator_dynprm", "actuator_gainprm", "actuator_biasprm", "actuator_actadr")
 _DATA_FIELDS = ("act", "act_dot", "ctrl", "actuator_length", "actuator_velocity", "userdata")
@@ -47,8 +45,9 @@ def available() -> bool:
 def _find_offset(struct_address: int, target: int, limit_words: int = 1 << 20) -> int:
     """Byte offset of the pointer field holding ``target`` in the struct at ``struct_address``.
 
-    Reads the struct 512 words at a time and stops at the first match, so it never reads
-    past the field it looks for.
+    Reads the struct 512 words at a time and stops at the first match: at most 511 words past
+    the field it looks for, which for mjModel/mjData still lies inside their allocations (the
+    pointer fields are followed by the struct's remaining fields and its arena).
     """
     chunk = 512
     for start in range(0, limit_words, chunk):
@@ -178,9 +177,7 @@ def install(model: mujoco.MjModel, data: mujoco.MjData) -> None:
     if not available():
         raise RuntimeError("the compiled plant needs numba (pip install numba)")
     found = _locate(model, data)
-    names = ("actuator_dynprm", "actuator_gainprm", "actuator_biasprm", "actuator_actadr",
-             "act", "act_dot", "ctrl", "actuator_length", "actuator_velocity", "userdata")
-    key = tuple(found[n] for n in names)
+    key = tuple(found[n] for n in _MODEL_FIELDS + _DATA_FIELDS)
     if _active is not None and _active[0] != key:
         raise RuntimeError("a hydraulic model with another struct layout is already installed "
                            "in this process")

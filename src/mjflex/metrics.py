@@ -1,7 +1,8 @@
 """Metrics of the output contract (DESIGN.md, 'Metric definitions').
 
-All thresholds are keywords with DESIGN's defaults. A metric that is undefined (a run that
-never settles, or stopped early) is ``None`` (JSON null).
+All thresholds are keywords with DESIGN's defaults. The settling time is ``None`` (JSON null)
+for a run that never settles or stopped early; the other metrics of a run that stopped early
+describe the trajectory up to where it stopped (``failed`` and ``failure`` say so).
 """
 
 from __future__ import annotations
@@ -21,9 +22,11 @@ def settling_time(t: np.ndarray, theta: np.ndarray, theta0: float, theta_final: 
                   band: float = 0.02) -> float | None:
     """First time after which |θ − θ_final| stays within ``band``·|θ_final − θ0| to the end.
 
-    ``None`` if the last sample is outside the band (never settled within the run).
+    ``None`` if the last sample is outside the band (never settled within the run). A hold
+    (θ_final = θ0) has no step to scale the band: it uses ``band`` × 1° instead.
     """
-    tol = band * abs(theta_final - theta0)
+    step = abs(theta_final - theta0)
+    tol = band * (step if step > 0.0 else math.radians(1.0))
     outside = np.abs(theta - theta_final) > tol
     if outside[-1]:
         return None

@@ -27,7 +27,7 @@ from typing import NamedTuple, Protocol
 import mujoco
 import numpy as np
 
-from mjflex._jit import jit
+from mjflex._jit import HAVE_NUMBA, jit
 from mjflex.analytic import AnalyticArm, plant_rhs
 from mjflex.beam import mode_shape
 from mjflex.hydraulics import CylinderGeometry, HydraulicCylinder
@@ -44,6 +44,14 @@ __all__ = [
     "make_plant",
     "check_in_stroke",
 ]
+
+
+_MUJOCO_WARNINGS: list[str] = []  # MuJoCo's warning texts, kept here instead of stderr and
+# MUJOCO_LOG.TXT; a plant's divergence check reports them.
+
+
+def _capture_mujoco_warnings() -> None:
+    mujoco.set_mju_user_warning(_MUJOCO_WARNINGS.append)
 
 
 _MAX_HINGE_ANGLE = 0.5  # rad per elastic hinge: far beyond any elastic deflection
@@ -96,14 +104,18 @@ class Plant(Protocol):
     def boom_geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 
 
+STROKE_MARGIN = math.radians(0.5)  # a start or target this close to an end stop is refused
+
+
 def check_in_stroke(geometry: CylinderGeometry, theta: float, what: str) -> None:
-    """Reject an angle whose actuator length lies outside the stroke (ValueError)."""
-    y = geometry.length(theta)
-    if not geometry.in_stroke(y):
-        lo = _theta_of(geometry, geometry.y_min)
-        hi = _theta_of(geometry, geometry.y_max)
+    """Reject an angle outside the stroke, or within :data:`STROKE_MARGIN` of an end stop
+    (the first tick would hit it), with a ValueError naming the allowed range."""
+    lo = _theta_of(geometry, geometry.y_min) + STROKE_MARGIN
+    hi = _theta_of(geometry, geometry.y_max) - STROKE_MARGIN
+    if not lo <= theta <= hi:
         raise ValueError(f"{what} {math.degrees(theta):g} deg is outside the cylinder stroke "
-                         f"({math.degrees(lo):.4g} to {math.degrees(hi):.4g} deg)")
+                         f"({math.degrees(lo):.4g} to {math.degrees(hi):.4g} deg, "
+                         f"0.5 deg inside the end stops)")
 
 
 def _theta_of(g: CylinderGeometry, y: float) -> float:
@@ -205,6 +217,7 @@ class MujocoPlant:
                 self.compiled = False  # fall back to the reference path
                 self.model, self.tuning = load_model(params, "force")
         self.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+        _capture_mujoco_warnings()
         self.data = mujoco.MjData(self.model)
         m = self.model
         self._theta_q = m.jnt_qposadr[m.joint("theta").id]
@@ -240,8 +253,6 @@ class MujocoPlant:
         self._wd = np.zeros(params.boom.links + 1)
         self._max_hinge = self._max_speed = self._q1 = self._q1d = 0.0
         self._moment_k = -1  # index of ∂y/∂θ in the sparse actuator_moment (found at reset)
-        if self.compiled:
-            _compiled.install(self.model, self.data)
 
     # --- state -------------------------------------------------------------------------------
     @property
@@ -372,12 +383,15 @@ class MujocoPlant:
 
     def _check(self, obs: Observation) -> None:
         d = self.data
-        # Beyond these bounds the chain is no longer a boom: stop before MuJoCo's own NaN.
+        # Beyond these bounds the chain is no longer a boom: stop the run (on the compiled path
+        # the tick that got there has run in C; MuJoCo's own warnings are raised here too).
         if (not self._max_hinge <= _MAX_HINGE_ANGLE or not self._max_speed <= _MAX_SPEED
                 or d.warning[self._bad].number > 0 or not math.isfinite(sum(obs))):
+            note = f" (MuJoCo: {_MUJOCO_WARNINGS[-1]})" if _MUJOCO_WARNINGS else ""
+            _MUJOCO_WARNINGS.clear()
             raise SimulationError(
                 f"simulation diverged at t={d.time:.4f} s: "
-                + _state_text(Observation._fields[1:], obs[1:]))
+                + _state_text(Observation._fields[1:], obs[1:]) + note)
         if not self.geometry.in_stroke(obs.y):
             raise StrokeError(
                 f"cylinder left its stroke at t={d.time:.4f} s (y={obs.y:.4f} m, stroke "
@@ -416,6 +430,7 @@ class AnalyticPlant:
     classical RK4 at the physics timestep, with the chain's first-mode damping ζ1."""
 
     name = "analytic"
+    compiled = HAVE_NUMBA  # rk4_steps is compiled when numba is there
 
     def __init__(self, params: Params, tuning: ChainTuning | None = None) -> None:
         self.params = params

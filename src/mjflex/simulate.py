@@ -64,6 +64,10 @@ class RunSpec:
             raise ValueError(f"plant must be one of {', '.join(PLANTS)}, got {self.plant!r}")
         if not (self.duration > 0.0 and math.isfinite(self.duration)):
             raise ValueError(f"duration must be > 0 s, got {self.duration:g}")
+        tick = 1.0 / self.params.sim.control_rate
+        if self.duration < tick:
+            raise ValueError(f"duration must span at least one control tick ({tick:g} s), "
+                             f"got {self.duration:g}")
         if self.controller != "open-loop":
             check_poles(self.poles)
         geom = CylinderGeometry.from_params(self.params.boom, self.params.hydraulics)

@@ -42,6 +42,9 @@ def parse_grid(items: Sequence[str]) -> dict[str, list[Any]]:
             raise ParamError(f"--set expects NAME=V1,V2,..., got {item!r}")
         values = [parse_assignments([f"{name.strip()}={v}"])[name.strip()]
                   for v in text.split(",")]
+        if name.strip() in out:
+            raise ParamError(f"--set {name.strip()} given twice; list its values once: "
+                             f"{name.strip()}=V1,V2,...")
         out[name.strip()] = values
     return out
 
@@ -53,6 +56,8 @@ def parse_ranges(items: Sequence[str]) -> tuple[dict[str, tuple[float, float]], 
     for item in items:
         name, sep, text = item.partition("=")
         name = name.strip()
+        if name in ranges or name in fixed:
+            raise ParamError(f"--set {name} given twice")
         if ":" in text:
             lo_text, _, hi_text = text.partition(":")
             lo = parse_assignments([f"{name}={lo_text}"])[name]
@@ -66,17 +71,20 @@ def parse_ranges(items: Sequence[str]) -> tuple[dict[str, tuple[float, float]], 
 
 
 def monte_carlo(samples: int, seed: int,
-                ranges: dict[str, tuple[float, float]] | None = None) -> list[dict[str, Any]]:
+                ranges: dict[str, tuple[float, float]] | None = None,
+                fixed: dict[str, Any] | None = None) -> list[dict[str, Any]]:
     """``samples`` points drawn uniformly within bounds: payload and β_e over their Table 1
-    ranges (:data:`MC_BOUNDS`) unless ``ranges`` overrides them, plus every extra range.
-    The same seed gives the same points (numpy's PCG64, names in sorted order)."""
+    ranges (:data:`MC_BOUNDS`) unless ``ranges`` overrides them or ``fixed`` pins them, plus
+    every extra range; ``fixed`` values are set in every point. The same seed gives the same
+    points (numpy's PCG64, names in sorted order)."""
     if samples < 1:
         raise ValueError(f"samples must be >= 1, got {samples}")
-    bounds = {**MC_BOUNDS, **(ranges or {})}
+    fixed = dict(fixed or {})
+    bounds = {n: b for n, b in {**MC_BOUNDS, **(ranges or {})}.items() if n not in fixed}
     rng = np.random.default_rng(seed)
     names = sorted(bounds)
     draws = {n: rng.uniform(bounds[n][0], bounds[n][1], samples) for n in names}
-    return [{n: float(draws[n][i]) for n in names} for i in range(samples)]
+    return [{**{n: float(draws[n][i]) for n in names}, **fixed} for i in range(samples)]
 
 
 def summarize(records: list[dict[str, Any]], settling_spec: float) -> dict[str, Any]:

@@ -67,7 +67,7 @@ class HybridDesign:
     spool_limit: float  # [m]
     sliding_rate: float  # k |λᵀĝ| / ε [1/s] at the target
     z_rate: float  # β̂ (K1 + η2) [1/s]
-    sampling_number: float  # β_max (K1 + η2) T_s (keep well below ~1.4)
+    sampling_number: float  # β_max (K1 + η2) T_s; limit cycles near ~1.4, < 1 enforced
     payload_hat: float
     beta_hat: float
     tv_rate_torque: str = "measured"  # Ṫ_v predicted with T_f ("measured") or T_v ("printed")

@@ -126,11 +126,20 @@ class DirectSlidingMode(ModelBasedController):
                        + h.area_rod / v2 * (h.area_rod * y_t * x[2] + leak))
         rest = lam[0] * a3 + a4 + float(grad @ xdot) + lg * (tau1 + h.beta_e * tau2) + d.c * s_dot
         switch = -d.K * max(-1.0, min(1.0, sigma / d.phi)) * math.copysign(1.0, lg)
-        # x_eq from σ̇ = 0; its valve branch follows its sign (τ3 > 0 either way)
-        direction = 1.0 if -rest / lg + switch >= 0.0 else -1.0
-        tau3 = _tau3(model, x[0], p1, p2, direction)
-        x_eq = -rest / (lg * h.beta_e * tau3) if tau3 > 0.0 and d.equivalent_control else 0.0
-        spool = max(-d.spool_limit, min(d.spool_limit, x_eq + switch))
+        # x_eq from σ̇ = 0. τ3 > 0 in both valve branches, so x_eq has the sign of −rest/λᵀĝ;
+        # the branch must follow the sign of the whole spool x_eq + switch: try x_eq's branch,
+        # and if the switching term flips the sign, redo x_eq on the other branch.
+        spool = switch
+        if d.equivalent_control:
+            direction = 1.0 if -rest / lg >= 0.0 else -1.0
+            for _ in range(2):
+                tau3 = _tau3(model, x[0], p1, p2, direction)
+                x_eq = -rest / (lg * h.beta_e * tau3) if tau3 > 0.0 else 0.0
+                spool = x_eq + switch
+                if (spool >= 0.0) == (direction > 0.0):
+                    break
+                direction = -direction
+        spool = max(-d.spool_limit, min(d.spool_limit, spool))
         return spool, {"s": s, "sigma": sigma, "T_f": t_f}
 
     def gains(self) -> dict[str, Any]:

@@ -44,6 +44,9 @@ def identify_payload(arm: ArmModel, theta: float, tip_deflection: float, torque:
     c, s = math.cos(theta), math.sin(theta)
     base = arm.g * (c * arm.m_l * arm.length**2 / 2.0 - s * q1 * arm.m_l * arm.E1)
     per_kg = arm.g * (c * arm.length - s * q1 * arm.C1)
+    if per_kg == 0.0:
+        raise ValueError("cannot identify the payload from the holding torque without gravity "
+                         "(gravity = 0): use --identify off")
     return (torque - base) / per_kg
 
 

@@ -36,11 +36,3 @@ class NominalModel:
     def sag(self, theta: float) -> float:
         """Static q1 at ``theta`` (the target's sag, ERRATA 'desired state')."""
         return self._analytic.equilibrium(theta).q1
-
-    def torque_limits(self, theta: float) -> tuple[float, float]:
-        """Torque the cylinder can deliver at ``theta``: (P_r A_bore − P_s A_rod, P_s A_bore −
-        P_r A_rod) times ∂y/∂θ."""
-        h = self.hyd
-        arm = self.geometry.derivatives(theta)[1]
-        return ((h.tank_pressure * h.area_bore - h.supply_pressure * h.area_rod) * arm,
-                (h.supply_pressure * h.area_bore - h.tank_pressure * h.area_rod) * arm)
