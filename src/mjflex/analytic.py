@@ -211,10 +211,7 @@ def plant_rhs(c: tuple, hz: tuple, phi_pin: float, clamp: bool, theta: float, q1
                                     force * y_q)
     f1, f2 = valve_flows(p1, p2, spool, kq, ps, pr)
     v1, v2 = chamber_volumes(y, a1, a2, y_min, y_max, v_dead)
-    if clamp:
-        dp1, dp2 = pressure_rates(p1, p2, f1, f2, y_dot, v1, v2, a1, a2, leak, beta, pr)
-    else:
-        dp1, dp2 = pressure_rates(p1, p2, f1, f2, y_dot, v1, v2, a1, a2, leak, beta)
+    dp1, dp2 = pressure_rates(p1, p2, f1, f2, y_dot, v1, v2, a1, a2, leak, beta, pr, clamp)
     return theta_dot, q1_dot, th_dd, q_dd, dp1, dp2
 
 

@@ -127,10 +127,8 @@ if HAVE_NUMBA:
         p1, p2 = act[adr], act[adr + 1]
         q1, q2 = valve_flows(p1, p2, ctrl[i], kq, ps, pr)
         v1, v2 = chamber_volumes(length[i], a1, a2, y_min, y_max, v_dead)
-        if gain[b] != 0.0:
-            dp1, dp2 = pressure_rates(p1, p2, q1, q2, vel[i], v1, v2, a1, a2, leak, beta, pr)
-        else:
-            dp1, dp2 = pressure_rates(p1, p2, q1, q2, vel[i], v1, v2, a1, a2, leak, beta)
+        dp1, dp2 = pressure_rates(p1, p2, q1, q2, vel[i], v1, v2, a1, a2, leak, beta, pr,
+                                  gain[b] != 0.0)
         return adr, dp1, dp2
 
     @numba.cfunc(_SIG, cache=True)

@@ -53,7 +53,6 @@ class HydraulicCylinder:
     def __init__(self, hyd: HydraulicParams, geometry: CylinderGeometry) -> None:
         self.hyd = hyd
         self.geometry = geometry
-        self._tank = hyd.tank_pressure if hyd.pressure_clamp else None
 
     @classmethod
     def from_params(cls, boom: BoomParams, hyd: HydraulicParams) -> HydraulicCylinder:
@@ -80,7 +79,7 @@ class HydraulicCylinder:
         q1, q2 = self.flows(state, spool)
         v1, v2 = self.volumes(y)
         return pressure_rates(state[0], state[1], q1, q2, y_dot, v1, v2, h.area_bore,
-                              h.area_rod, h.leakage, h.beta_e, self._tank)
+                              h.area_rod, h.leakage, h.beta_e, h.tank_pressure, h.pressure_clamp)
 
     def step(self, state: State, spool: float, y: float, y_dot: float,
              dt: float) -> tuple[State, bool]:
@@ -92,9 +91,9 @@ class HydraulicCylinder:
         """
         dp1, dp2 = self.derivatives(state, spool, y, y_dot)
         p1, p2 = state[0] + dt * dp1, state[1] + dt * dp2
-        if self._tank is None:
+        if not self.hyd.pressure_clamp:
             return (p1, p2), False
-        p1, p2, clamped = clamp_pressures(p1, p2, self._tank)
+        p1, p2, clamped = clamp_pressures(p1, p2, self.hyd.tank_pressure)
         return (p1, p2), clamped
 
     def holding_state(self, force: float) -> tuple[State, float]:
