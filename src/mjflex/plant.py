@@ -189,6 +189,20 @@ def _state_text(names: tuple[str, ...], values) -> str:
     return ", ".join(f"{n}={v:.6g}" for n, v in zip(names, values, strict=True))
 
 
+def check_run(obs: Observation, geometry: CylinderGeometry, diverged: bool,
+              note: str = "") -> None:
+    """Stop a run that diverged (SimulationError naming the time and the state) or whose
+    cylinder left its stroke (StrokeError); both plants call this after every tick."""
+    if diverged or not math.isfinite(sum(obs)):
+        raise SimulationError(f"simulation diverged at t={obs.t:.4f} s: "
+                              + _state_text(Observation._fields[1:], obs[1:]) + note)
+    if not geometry.in_stroke(obs.y):
+        raise StrokeError(
+            f"cylinder left its stroke at t={obs.t:.4f} s (y={obs.y:.4f} m, stroke "
+            f"{geometry.y_min:.4f}-{geometry.y_max:.4f} m): "
+            f"theta={math.degrees(obs.theta):.3f} deg")
+
+
 class MujocoPlant:
     """The N-link MuJoCo chain driven by the hydraulic cylinder model.
 
@@ -243,8 +257,7 @@ class MujocoPlant:
                                            for i in range(1, params.boom.links + 1)]]
         self.dt = m.opt.timestep
         self.steps_per_tick = params.sim.steps_per_tick
-        self._p = (0.0, 0.0)
-        self._spool = 0.0
+        self._p = (0.0, 0.0)  # the pressures on the reference path (compiled: in act)
         self.hold_spool = 0.0
         self._cav = 0
         self._bad = int(mujoco.mjtWarning.mjWARN_BADQACC)
@@ -264,20 +277,30 @@ class MujocoPlant:
         return self._p
 
     def _set_pressures(self, p: tuple[float, float]) -> None:
-        if self.compiled:
+        if self.compiled:  # the pressures live in act only
             self.data.act[self._act_adr:self._act_adr + 2] = p
-        self._p = (float(p[0]), float(p[1]))
+        else:
+            self._p = (float(p[0]), float(p[1]))
+
+    @property
+    def _cavitation_steps(self) -> int:
+        return int(self.data.userdata[0]) if self.compiled else self._cav
+
+    def _set_cavitation_steps(self, steps: int) -> None:
+        if self.compiled:  # counted by the compiled callbacks
+            self.data.userdata[0] = steps
+        else:
+            self._cav = steps
 
     @property
     def cavitation_time(self) -> float:
-        steps = int(self.data.userdata[0]) if self.compiled else self._cav
-        return steps * self.dt
+        return self._cavitation_steps * self.dt
 
     def get_state(self) -> np.ndarray:
         """(time, qpos, qvel, P1, P2, cavitation steps) as one vector."""
         d = self.data
-        cav = int(d.userdata[0]) if self.compiled else self._cav
-        return np.concatenate([[d.time], d.qpos, d.qvel, self.pressures, [cav]])
+        return np.concatenate([[d.time], d.qpos, d.qvel, self.pressures,
+                               [self._cavitation_steps]])
 
     def set_state(self, state: np.ndarray) -> None:
         m, d = self.model, self.data
@@ -290,9 +313,7 @@ class MujocoPlant:
         d.qpos[:] = state[1:1 + m.nq]
         d.qvel[:] = state[1 + m.nq:1 + m.nq + m.nv]
         self._set_pressures((float(state[-3]), float(state[-2])))
-        self._cav = int(state[-1])
-        if self.compiled:
-            d.userdata[0] = state[-1]
+        self._set_cavitation_steps(int(state[-1]))
         self._refresh()
 
     # --- equilibrium ----------------------------------------------------------------------------
@@ -328,13 +349,9 @@ class MujocoPlant:
         force = self._static_chain(theta0)
         p, self.hold_spool = self.cylinder.holding_state(force)
         self._set_pressures(p)
-        self._spool = self.hold_spool
-        self._cav = 0
-        if self.compiled:
-            d.ctrl[self._act] = self.hold_spool
-            d.userdata[0] = 0.0
-        else:
-            d.ctrl[self._act] = self.cylinder.force(self._p)
+        self._set_cavitation_steps(0)
+        # the actuator's control: the spool for the compiled callbacks, the force otherwise
+        d.ctrl[self._act] = self.hold_spool if self.compiled else self.cylinder.force(p)
         self._refresh()
         m = self.model
         row = slice(d.moment_rowadr[self._act], d.moment_rowadr[self._act]
@@ -363,7 +380,6 @@ class MujocoPlant:
             d.ctrl[self._act] = spool
             mujoco.mj_step(m, d, self.steps_per_tick)
             self._refresh()
-            self._spool = spool
             obs = self.observe()
             self._check(obs)
             return obs
@@ -376,27 +392,19 @@ class MujocoPlant:
             mujoco.mj_step2(m, d)
             mujoco.mj_step1(m, d)
         self._p = p
-        self._spool = spool
         obs = self.observe()
         self._check(obs)
         return obs
 
     def _check(self, obs: Observation) -> None:
-        d = self.data
         # Beyond these bounds the chain is no longer a boom: stop the run (on the compiled path
-        # the tick that got there has run in C; MuJoCo's own warnings are raised here too).
-        if (not self._max_hinge <= _MAX_HINGE_ANGLE or not self._max_speed <= _MAX_SPEED
-                or d.warning[self._bad].number > 0 or not math.isfinite(sum(obs))):
-            note = f" (MuJoCo: {_MUJOCO_WARNINGS[-1]})" if _MUJOCO_WARNINGS else ""
+        # the tick that got there has run in C; MuJoCo's own warnings are named too).
+        diverged = (not self._max_hinge <= _MAX_HINGE_ANGLE or not self._max_speed <= _MAX_SPEED
+                    or self.data.warning[self._bad].number > 0)
+        note = f" (MuJoCo: {_MUJOCO_WARNINGS[-1]})" if diverged and _MUJOCO_WARNINGS else ""
+        if diverged:
             _MUJOCO_WARNINGS.clear()
-            raise SimulationError(
-                f"simulation diverged at t={d.time:.4f} s: "
-                + _state_text(Observation._fields[1:], obs[1:]) + note)
-        if not self.geometry.in_stroke(obs.y):
-            raise StrokeError(
-                f"cylinder left its stroke at t={d.time:.4f} s (y={obs.y:.4f} m, stroke "
-                f"{self.geometry.y_min:.4f}-{self.geometry.y_max:.4f} m): "
-                f"theta={math.degrees(obs.theta):.3f} deg")
+        check_run(obs, self.geometry, diverged, note)
 
     # --- observation --------------------------------------------------------------------------
     def deflection(self) -> tuple[np.ndarray, np.ndarray]:
@@ -474,13 +482,7 @@ class AnalyticPlant:
                                float(spool), dt, self.steps_per_tick)
         self._t += self.steps_per_tick * dt
         obs = self.observe()
-        if not np.all(np.isfinite(self._x)):
-            raise SimulationError(f"simulation diverged at t={self._t:.4f} s: "
-                                  + _state_text(Observation._fields[1:], obs[1:]))
-        if not self.geometry.in_stroke(obs.y):
-            raise StrokeError(
-                f"cylinder left its stroke at t={self._t:.4f} s (y={obs.y:.4f} m): "
-                f"theta={math.degrees(obs.theta):.3f} deg")
+        check_run(obs, self.geometry, not np.all(np.isfinite(self._x)))
         return obs
 
     def boom_geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
