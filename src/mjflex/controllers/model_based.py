@@ -19,6 +19,7 @@ from mjflex.controllers.estimation import (
 )
 from mjflex.controllers.nominal import NOMINAL_BETA, NOMINAL_PAYLOAD, NominalModel
 from mjflex.controllers.surface import CASE_A, check_poles
+from mjflex.hydraulics import HydraulicCylinder, joint_torque
 from mjflex.plant import Observation
 
 __all__ = ["ModelBasedController"]
@@ -65,6 +66,7 @@ class ModelBasedController:
         self.model: NominalModel | None = None
         self.design: Any = None
         self.observer: ModalObserver | None = None
+        self._cylinder: HydraulicCylinder | None = None
         self.identified: dict[str, float] = {}
         self.diagnostics: dict[str, float] = {}
 
@@ -77,11 +79,10 @@ class ModelBasedController:
 
     # --- the shared part ---------------------------------------------------------------------
     def measured_torque(self, meas: Observation) -> float:
-        """T_f from the measured pressures and angle (Eqs. 6, 8, 19, nominal geometry)."""
-        h = self.model.hyd if self.model else None
-        assert h is not None
-        arm = self.model.geometry.derivatives(meas.theta)[1]
-        return (meas.p1 * h.area_bore - meas.p2 * h.area_rod) * arm
+        """T_f from the measured pressures and angle (Eqs. 6, 8, 19; the cylinder as built)."""
+        cyl = self._cylinder
+        return joint_torque(cyl.force((meas.p1, meas.p2)),
+                            cyl.geometry.derivatives(meas.theta)[1])
 
     def reset(self, setup: Setup) -> None:
         params = setup.params
@@ -89,19 +90,20 @@ class ModelBasedController:
             params = params.replace(EI=self.ei_hat)
         payload, ei_scale = self.payload_hat, 1.0
         self.identified = {}
+        self._cylinder = HydraulicCylinder.from_params(params.boom, params.hydraulics)
         if self.identify:
             samples = setup.at_rest or (setup.initial,)
-            probe = NominalModel(params, self.payload_hat, self.beta_hat)
-            self.model = probe
             meas = setup.initial._replace(
                 theta=float(np.mean([m.theta for m in samples])),
                 tip_deflection=float(np.mean([m.tip_deflection for m in samples])),
                 p1=float(np.mean([m.p1 for m in samples])),
                 p2=float(np.mean([m.p2 for m in samples])))
             torque = self.measured_torque(meas)
-            raw = identify_payload(probe.arm, meas.theta, meas.tip_deflection, torque)
+            # the boom's own terms of the torque balance do not depend on the payload
+            raw = identify_payload(ArmModel.from_params(params), meas.theta,
+                                   meas.tip_deflection, torque)
             payload = max(0.0, raw)
-            arm = ArmModel.from_params(probe.params.replace(payload=payload))
+            arm = ArmModel.from_params(params.replace(payload=payload))
             ei_scale = calibrate_stiffness(arm, meas.theta, meas.tip_deflection)
             self.identified = {"payload_identified_kg": raw, "payload_used_kg": payload,
                                "EI_scale": ei_scale, "EI_model": params.boom.EI * ei_scale}
