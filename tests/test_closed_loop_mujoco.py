@@ -143,3 +143,49 @@ def test_robustness_grid(payload, beta):
     assert m["settling_time_s"] < 2.5 and m["overshoot_pct"] < 15.0
     assert abs(m["final_error_deg"]) < 0.3 and m["spool_reversals_per_s"] <= 10.0
     assert m["residual_vibration_m"] < 5e-4
+
+
+def test_observer_converges_on_its_own_model():
+    """Independent check of the observer: on the analytic plant (the observer's own model,
+    undamped), in a closed-loop run, an estimate started 0.57°, 50 % of q1 and 0.2 rad/s off
+    converges to the plant's true states, which it never sees. Measured: relative error norm
+    0.129 at 0.3 s, 0.0074 at 1 s (a rate of 4.1/s, at least the slowest designed pole's 2.97/s),
+    < 1e-3 from 2 s on."""
+    from mjflex.analytic import AnalyticArm
+    from mjflex.controllers import HybridBackstepping
+    from mjflex.controllers.estimation import ModalObserver, design_observer
+    from mjflex.rollout import rollout
+
+    p = Params().replace(structural_damping=0.0)
+    traj = rollout(AnalyticPlant(p), HybridBackstepping(), theta0=TH0,
+                   theta_final=math.radians(60), duration=3.0)
+    arm = ArmModel.from_params(p)
+    q1_d = AnalyticArm(p).equilibrium(math.radians(60)).q1
+    obs = ModalObserver(arm, design_observer(arm, math.radians(60), q1_d, 1e-3),
+                        np.array([traj.theta[0] + 0.01, 0.5 * traj.q1[0], 0.2, 0.0]))
+    est = np.array([obs.update(th, w, tq).copy()
+                    for th, w, tq in zip(traj.theta, traj.tip_deflection, traj.torque,
+                                         strict=True)])
+    true = np.column_stack([traj.theta, traj.q1, traj.theta_dot, traj.q1_dot])
+    err = np.linalg.norm((est - true) / np.ptp(true, axis=0), axis=1)
+    k = {t: int(round(t * 1000)) for t in (0.3, 1.0, 2.0)}
+    assert err[k[1.0]] / err[k[0.3]] < math.exp(-2.5 * 0.7)
+    assert np.max(err[k[2.0]:]) < 1e-3
+
+
+def test_sensor_noise_has_the_stated_standard_deviations():
+    # 4000 readings: the sample σ is within 5 % of the reference level (its standard error ≈ 1 %)
+    from mjflex.sensors import NOISE, SensorModel
+
+    p = Params().replace(sensor_noise=2.0, seed=5)
+    obs = MujocoPlant(p).reset(TH0)
+    sensors = SensorModel(p)
+    reads = np.array([sensors(obs)[1:] for _ in range(4000)])
+    clean = np.array(obs[1:])
+    sigma = np.std(reads - clean, axis=0)
+    fields = obs._fields[1:]
+    assert sigma[fields.index("theta")] == pytest.approx(2 * NOISE["theta"], rel=0.05)
+    assert sigma[fields.index("tip_deflection")] == pytest.approx(2 * NOISE["tip_deflection"],
+                                                                  rel=0.05)
+    assert sigma[fields.index("p1")] == pytest.approx(2 * NOISE["pressure"], rel=0.05)
+    assert sigma[fields.index("theta_dot")] == 0.0  # rates are states, not sensors

@@ -194,9 +194,13 @@ def test_identical_runs_are_bit_identical(hub_runs):
         assert np.array_equal(getattr(again, name), getattr(hub_runs[0], name)), name
 
 
-@pytest.mark.parametrize("plant_cls", [MujocoPlant, AnalyticPlant])
-def test_get_set_state_round_trip_includes_pressures(plant_cls):
-    plant = plant_cls(Params())
+@pytest.mark.parametrize("make", [lambda p: MujocoPlant(p, compiled=False),
+                                  lambda p: MujocoPlant(p, compiled=True), AnalyticPlant],
+                         ids=["mujoco-reference", "mujoco-compiled", "analytic"])
+def test_get_set_state_round_trip_includes_pressures(make):
+    # save/restore covers qpos, qvel, the pressures (in act on the compiled path) and the
+    # cavitation count: the continuation is reproduced exactly
+    plant = make(Params())
     plant.reset(TH0)
     for _ in range(20):
         plant.advance(4e-5)
@@ -205,6 +209,7 @@ def test_get_set_state_round_trip_includes_pressures(plant_cls):
     plant.set_state(saved)
     second = [plant.advance(-2e-5) for _ in range(30)]
     assert first == second
+    assert np.array_equal(plant.get_state()[-3:-1], [second[-1].p1, second[-1].p2])
     with pytest.raises(ValueError, match="wrong shape"):
         plant.set_state(saved[:-1])
 

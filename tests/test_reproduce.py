@@ -130,6 +130,13 @@ BAD = [
     (["modes", "--set", "payload=-5"], "payload must be >= 0 kg, got -5"),
     (["model", "--out", "/nonexistent/m.xml"], "cannot write"),
     (["model", "--out", "m.xml", "--set", "links=1"], "links must be an integer >= 2"),
+    # set-ups the tool cannot run
+    (["simulate", "--duration", "0.0005"], "at least one control tick"),
+    (["simulate", "--set", "control_rate=100"], "z-loop too fast for 100 Hz"),
+    (["simulate", "--set", "supply_pressure=1e5"], "cannot hold force"),
+    (["simulate", "--set", "gravity=0"], "without gravity"),
+    (["simulate", "--theta0", "15"], "0.5 deg inside the end stops"),
+    (["sweep", "--set", "payload=0,100", "--set", "payload=200"], "given twice"),
 ]
 
 
@@ -141,16 +148,3 @@ def test_every_cli_path_rejects_bad_input(capsys, argv, match):
     lines = err.strip().splitlines()
     assert len(lines) == 1 and match in lines[0] and "Traceback" not in err
 
-
-@pytest.mark.parametrize(("argv", "match"), [
-    (["simulate", "--duration", "0.0005"], "at least one control tick"),
-    (["simulate", "--set", "control_rate=100"], "z-loop too fast for 100 Hz"),
-    (["simulate", "--set", "supply_pressure=1e5"], "cannot hold force"),
-    (["simulate", "--set", "gravity=0"], "without gravity"),
-    (["simulate", "--theta0", "15"], "0.5 deg inside the end stops"),
-    (["sweep", "--set", "payload=0,100", "--set", "payload=200"], "given twice"),
-], ids=["one-tick", "slow-control", "low-supply", "no-gravity", "end-stop", "axis-twice"])
-def test_set_ups_the_tool_cannot_run_are_refused_in_one_line(capsys, argv, match):
-    code = main(argv)
-    err = capsys.readouterr().err
-    assert code == 2 and match in err and len(err.strip().splitlines()) == 1

@@ -52,19 +52,6 @@ def test_compiled_plant_equals_the_python_plant(supply):
         assert runs[1].cavitation_time_s > 0.0
 
 
-@needs_numba
-def test_compiled_plant_state_round_trip():
-    plant = MujocoPlant(Params(), compiled=True)
-    plant.reset(math.radians(30))
-    for _ in range(10):
-        plant.advance(3e-5)
-    saved = plant.get_state()
-    a = [plant.advance(-1e-5) for _ in range(20)]
-    plant.set_state(saved)
-    b = [plant.advance(-1e-5) for _ in range(20)]
-    assert a == b and plant.pressures == (b[-1].p1, b[-1].p2)
-
-
 # --- sweeps -------------------------------------------------------------------------------------
 
 def _small_grid():
