@@ -14,8 +14,8 @@ import rerun as rr
 from mjflex.figures import paper_figure
 from mjflex.recording import blueprint, log_trajectory
 from mjflex.scenarios import Scenario, paper_scenarios
-from mjflex.simulate import RunResult, RunSpec, jsonable, record, run
-from mjflex.sweep import run_many
+from mjflex.simulate import RunResult, jsonable, record
+from mjflex.sweep import run_guarded, run_many
 
 __all__ = ["reproduce"]
 
@@ -24,13 +24,6 @@ _COLUMNS = [("settling_time_s", "ts [s]"), ("overshoot_pct", "OS [%]"),
             ("residual_vibration_m", "resid w [m]"), ("peak_torque_nm", "peak T [kN·m]"),
             ("peak_spool_m", "peak x_v [mm]"), ("spool_reversals_per_s", "rev [1/s]"),
             ("min_pressure_pa", "min P [MPa]"), ("max_pressure_pa", "max P [MPa]")]
-
-
-def _run_full(spec: RunSpec) -> RunResult | str:
-    try:
-        return run(spec)
-    except Exception as exc:  # noqa: BLE001 - reported in the summary, the rest goes on
-        return f"{type(exc).__name__}: {exc}"
 
 
 def _cell(key: str, m: dict[str, Any]) -> str:
@@ -84,7 +77,7 @@ def reproduce(out: str | Path, *, workers: int = 2, duration: float = 5.0,
             progress(f"[{len(done_lines)}/{len(scenarios)}] {sc.key}: {len(sc.runs)} runs done "
                      f"({time.perf_counter() - start:.1f} s)")
 
-    run_many([r.spec for _, r in jobs], workers=workers, fn=_run_full, on_result=on_result)
+    run_many([r.spec for _, r in jobs], workers=workers, fn=run_guarded, on_result=on_result)
 
     metrics: dict[str, dict[str, Any]] = {}
     by_scenario: list[list[tuple[str, RunResult]]] = [[] for _ in scenarios]

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from mjflex.params import ParamError, parse_assignments
-from mjflex.simulate import RunSpec, record, run
+from mjflex.simulate import RunResult, RunSpec, record, run
 
 __all__ = ["grid", "parse_grid", "parse_ranges", "monte_carlo", "run_many", "run_one_record",
            "specs_for", "default_workers", "Progress", "summarize", "MC_BOUNDS", "ENGINES"]
@@ -116,14 +116,23 @@ def grid(axes: dict[str, Sequence[Any]]) -> list[dict[str, Any]]:
             for combo in itertools.product(*(axes[n] for n in names))]
 
 
+def run_guarded(spec: RunSpec) -> RunResult | str:
+    """:func:`~mjflex.simulate.run`, or the text of the exception it raised (one bad point of
+    a sweep or a reproduction must not lose the others)."""
+    try:
+        return run(spec)
+    except Exception as exc:  # noqa: BLE001 - reported by the caller
+        return f"{type(exc).__name__}: {exc}"
+
+
 def run_one_record(spec: RunSpec) -> dict[str, Any]:
     """The ``simulate --json`` record of one spec; an exception becomes a failed record."""
-    try:
-        return record(run(spec))
-    except Exception as exc:  # noqa: BLE001 - one bad point must not lose the others
-        return {"failed": True, "failure": f"{type(exc).__name__}: {exc}",
+    res = run_guarded(spec)
+    if isinstance(res, str):
+        return {"failed": True, "failure": res,
                 "params": {**spec.params.flat(), "controller": spec.controller,
                            "plant": spec.plant}}
+    return record(res)
 
 
 def run_many(specs: Iterable[RunSpec], workers: int = 1,
