@@ -37,12 +37,18 @@ def benchmark(spec: RunSpec, repeats: int = 3) -> dict[str, Any]:
     of bare ``mj_step`` calls, their ratio and the real-time factor, and the analytic plant's
     time for the same run. A run that fails raises ValueError."""
     spec = replace(spec, plant="mujoco")
-    results = [run(spec) for _ in range(repeats)]
-    if results[0].trajectory.failure:
-        raise ValueError(f"the benchmarked run fails: {results[0].trajectory.failure}")
-    closed = min(r.trajectory.wall_time_s for r in results)
-    steps = results[0].trajectory.steps
-    bare = bare_mujoco_seconds(spec, steps, repeats)
+    first = run(spec)  # warms the compiled code and the model build
+    if first.trajectory.failure:
+        raise ValueError(f"the benchmarked run fails: {first.trajectory.failure}")
+    steps = first.trajectory.steps
+    # Interleaved, best of each: this machine's speed drifts by tens of per cent over seconds,
+    # so timing all closed loops first and then all bare runs would bias the ratio.
+    closed, bare = first.trajectory.wall_time_s, float("inf")
+    results = [first]
+    for _ in range(repeats):
+        bare = min(bare, bare_mujoco_seconds(spec, steps, 1))
+        results.append(run(spec))
+        closed = min(closed, results[-1].trajectory.wall_time_s)
     out: dict[str, Any] = {
         "controller": spec.controller,
         "compiled": results[0].trajectory.meta.get("compiled"),
