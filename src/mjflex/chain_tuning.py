@@ -50,7 +50,10 @@ Gelenkkette*, Der Eisenbau 11 (1920) 437-452 (the rigid-link chain). Issue 15, i
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
+import os
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -451,7 +454,8 @@ def hinge_distribution(boom: BoomParams) -> HingeDistribution:
     - N < 6: ``"uniform"``: the fit has 6 coefficients and the chain fewer hinges;
     - 6 <= N <= 40: ``"fitted"``: :func:`tune_hinge_scales` (stored for the paper's boom at
       N = 10 and 20, else computed, ~0.3-1 s, and kept in memory per length, mass, EI, gravity
-      and N; without gravity the sag target is its g -> 0 limit);
+      and N, and on disk beside the compiled code; without gravity the sag target is its
+      g -> 0 limit);
     - N > 40: ``"root correction"``: :func:`root_correction` alone, no fit: for the paper's
       boom it is within 0.01 of every tolerance from N = 40 on (0-600 kg), and a fit's cost
       grows with N (an evaluation is O(N³); 7.5 s at N = 100).
@@ -464,6 +468,40 @@ def hinge_distribution(boom: BoomParams) -> HingeDistribution:
             _cache.pop(next(iter(_cache)))
         _cache[key] = hit
     return hit
+
+
+def _fits_path():
+    """Where fits computed here are kept between processes: beside the compiled code, in the
+    folder keyed on mjflex's sources and versions (:func:`mjflex._jit.cache_key`), so a change
+    of the fit's code never reuses an old one; None where nothing can be cached."""
+    from mjflex._jit import CACHE_DIR
+
+    return None if CACHE_DIR is None else CACHE_DIR / "hinge_fits.json"
+
+
+def _disk_fits() -> dict:
+    path = _fits_path()
+    if path is None:
+        return {}
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):  # none yet, or unreadable: fit again
+        return {}
+
+
+def _store_fit(key: tuple, coefficients: np.ndarray, worst: float) -> None:
+    """Add a fit to the disk cache (atomically: a reader never sees half a file)."""
+    path = _fits_path()
+    if path is None:
+        return
+    fits = _disk_fits()
+    fits[repr(key)] = ([float(c) for c in coefficients], float(worst))
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
+    try:
+        tmp.write_text(json.dumps(fits))
+        os.replace(tmp, path)
+    except OSError:  # a full or read-only disk: the fit is simply not kept
+        tmp.unlink(missing_ok=True)
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -483,14 +521,15 @@ def _new_distribution(boom: BoomParams, key) -> HingeDistribution:
         return HingeDistribution("root correction", _frozen(root_correction(n)), None,
                                  f"N = {n} > {high}: the Euler-Maclaurin root correction alone "
                                  "(12/13, 8/7, 24/25 on hinges 1-3), no fit needed")
-    stored = _STORED_FITS.get(key)
+    stored = _STORED_FITS.get(key) or _disk_fits().get(repr(key))
     if stored is not None:
         coefficients, worst = np.array(stored[0]), stored[1]
-        how = "stored fit"
+        how = "stored fit" if key in _STORED_FITS else "fitted for this boom (disk cache)"
     else:
         tuning = tune_hinge_scales(boom)
         coefficients, worst = tuning.coefficients, tuning.worst
         how = "fitted for this boom"
+        _store_fit(key, coefficients, worst)
     scales = root_correction(n) * np.exp(hinge_basis(boom) @ coefficients)
     return HingeDistribution("fitted", _frozen(scales), float(worst),
                              f"{how}: root correction x cubic + 2 root terms, worst error "

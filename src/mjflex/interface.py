@@ -24,6 +24,7 @@ __all__ = [
     "SimulationError",
     "StrokeError",
     "STROKE_MARGIN",
+    "STOP_OVERTRAVEL",
     "check_in_stroke",
     "check_run",
     "theta_of_length",

@@ -42,7 +42,14 @@ from mjflex.hydraulics.stepper import (
     rod_damping,
     rod_force,
 )
-from mjflex.interface import HydraulicBook, Observation, SteppedPlant, check_in_stroke, check_run
+from mjflex.interface import (
+    STOP_OVERTRAVEL,
+    HydraulicBook,
+    Observation,
+    SteppedPlant,
+    check_in_stroke,
+    check_run,
+)
 from mjflex.mjcf import chain_layout, load_model
 from mjflex.params import Params
 
@@ -320,6 +327,25 @@ class MujocoPlant(HydraulicBook, SteppedPlant):
                     or self._warning.number > 0)
         note = f" (MuJoCo: {_MUJOCO_WARNINGS[-1]})" if diverged and _MUJOCO_WARNINGS else ""
         check_run(obs, self.geometry, diverged, note, self._end_stops)
+
+    def loop_views(self) -> tuple:
+        """What the compiled tick loop (:func:`mjflex.tick_loop.run_ticks`) reads and writes of
+        this plant after a reset, in its argument order: the engine's step arguments
+        (:class:`~mjflex.engine.CompiledStepper`), :func:`observe_chain`'s, the divergence
+        and stroke bounds of :meth:`_check` (the loop stops at a tick that might fail them, and
+        :meth:`finish_tick` decides), and the frame sources of :meth:`boom_geometry`."""
+        st = self.stepper
+        if not st.compiled:
+            raise ValueError("loop_views needs the compiled stepper")
+        d, ix, g = self.data, self.index, self.geometry
+        slack = STOP_OVERTRAVEL * (g.y_max - g.y_min) if self._end_stops else 0.0
+        return (*st._args, st.spool, *st._views, self.steps_per_tick,
+                d.qpos, d.qvel, ix.theta_q, ix.theta_v, ix.flex_q, ix.flex_v, self._seg,
+                self._proj, self._w, self._wd, d.actuator_moment, self._moment_k, self._root_k,
+                self._root_c,
+                d.warning.number, self._bad, _MAX_HINGE_ANGLE, _MAX_SPEED, g.y_min - slack,
+                g.y_max + slack,
+                d.xpos, d.site_xpos, ix.bodies, ix.pin, ix.base)
 
     # --- observation --------------------------------------------------------------------------
     def deflection(self) -> tuple[np.ndarray, np.ndarray]:

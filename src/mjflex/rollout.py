@@ -8,9 +8,12 @@ batched rollouts of a sweep. Both are the same loop; a single rollout is a batch
 
 from __future__ import annotations
 
+import bisect
 import math
+import os
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -144,9 +147,23 @@ class _Run:
         self.timed = np.full((self.n_ticks + 1, 3), np.nan)  # theta_target, payload, root M
         self.diag: dict[str, np.ndarray] = {}
         self.every = max(1, int(round(rate / frame_rate))) if frame_rate > 0 else 0
-        self.frames: tuple[list, list, list] = ([], [], [])
+        n_frames = self.n_ticks // self.every + 1 if self.every else 0
+        points, _, _ = plant.boom_geometry()
+        self.frame_t = np.zeros(n_frames)
+        self.frame_boom = np.zeros((n_frames, *points.shape))
+        self.frame_pin = np.zeros((n_frames, 3))
         self.base = np.zeros(3)
+        self.n_frames = 0
         self.on_tick = on_tick
+        # the compiled tick loop where it can run: between the ticks Python must decide
+        law = getattr(controller, "compiled_law", None)
+        views = getattr(plant, "loop_views", None)
+        self.compiled = _compilable(task, on_tick)
+        if self.compiled:
+            self.law, self.views = law, views()
+            self.python_ticks = sorted({*self.moves, *(k for k in self.actions
+                                                      if k < self.n_ticks), self.n_ticks})
+            self.diag_block = np.full((self.n_ticks + 1, 4), np.nan)
         self.failure: str | None = None
         self.failure_kind: str | None = None
         self.k = 0
@@ -178,14 +195,48 @@ class _Run:
         if self.on_tick is not None:
             self.on_tick(obs, spool, ctrl.diagnostics)
         if self.every and k % self.every == 0:
-            points, pin, self.base = self.task.plant.boom_geometry()
-            self.frames[0].append(obs.t)
-            self.frames[1].append(points)
-            self.frames[2].append(pin)
+            f = self.n_frames
+            self.frame_boom[f], self.frame_pin[f], self.base[:] = self.task.plant.boom_geometry()
+            self.frame_t[f] = obs.t
+            self.n_frames = f + 1
         if k == self.n_ticks:
             self.done = True
             return None
         return spool
+
+    def advance(self, raise_on_failure: bool) -> None:
+        """One Python tick (:meth:`decide`, the plant's steps, :meth:`finish`), or a chunk of
+        ticks in the compiled loop (:func:`mjflex.tick_loop.run_ticks`) up to the next tick
+        Python must decide."""
+        k, plant = self.k, self.task.plant
+        end = (self.python_ticks[bisect.bisect_left(self.python_ticks, k)] if self.compiled
+               else k)
+        if end == k:
+            spool = self.decide()
+            if spool is not None:
+                plant.command(spool)
+                stepper = plant.stepper
+                self.finish(stepper.steps(plant.params.sim.steps_per_tick, stepper.spool),
+                            raise_on_failure)
+            return
+        from mjflex.tick_loop import CHUNK_TICKS, law_arguments, run_ticks
+
+        end = min(end, k + CHUNK_TICKS)
+        law, sensors = self.law(), self.sensors
+        noise = sensors.noise_block(end - k)
+        last, clamped, self.n_frames = run_ticks(
+            *self.views, *law_arguments(law), sensors.sigma, sensors.resolution, noise,
+            self.rows, self.ys, self.timed, self.diag_block, self.frame_t, self.frame_boom,
+            self.frame_pin, self.base, self.every, self.n_frames, float(plant.data.time),
+            self.target, self.payload, k, end)
+        if last < end - 1:  # stopped at a tick the plant may fail: the unread draws go back
+            sensors.give_back(noise[last + 1 - k:])
+        for i, name in enumerate(law.diagnostics):
+            if name not in self.diag:
+                self.diag[name] = np.full(self.n_ticks + 1, np.nan)
+            self.diag[name][k:last + 1] = self.diag_block[k:last + 1, i]
+        self.k = last
+        self.finish(clamped, raise_on_failure)
 
     def finish(self, clamped: int, raise_on_failure: bool) -> None:
         """Book the tick the plant has stepped; a failed plant ends the run."""
@@ -209,20 +260,39 @@ class _Run:
                  "spool_cmd": signals["spool"].copy(), "payload": self.timed[:k + 1, 1].copy(),
                  "root_moment": self.timed[:k + 1, 2].copy(),
                  "y": ys, **{key: v[:k + 1] for key, v in self.diag.items()}}
-        t, boom, pin = self.frames
+        f = self.n_frames
+        t, boom, pin = self.frame_t[:f], self.frame_boom[:f], self.frame_pin[:f]
         return Trajectory(
             signals=signals, extra=extra, theta0=task.theta0, theta_final=task.theta_final,
             duration=task.duration, plant=plant.name, controller=task.controller.name,
             gains=task.controller.gains(), params=params.flat(),
             steps=k * params.sim.steps_per_tick, wall_time_s=wall,
             cavitation_time_s=float(plant.cavitation_time), failure=self.failure,
-            meta={"frames": {"t": np.array(t), "boom": np.array(boom), "pin": np.array(pin),
+            meta={"frames": {"t": t.copy(), "boom": boom.copy(), "pin": pin.copy(),
                              "base": self.base},
                   "compiled": bool(getattr(plant, "compiled", False)), "batch": batch,
                   "failure_kind": self.failure_kind,
                   "end_stop_time_s": float(getattr(plant, "end_stop_time", 0.0)),
                   "hydraulic_energy_j": float(getattr(plant, "hydraulic_energy", 0.0))},
             timeline=task.timeline)
+
+
+def _compilable(task: RolloutTask, on_tick: Any) -> bool:
+    """Whether the run of ``task`` can take the compiled tick loop (:mod:`mjflex.tick_loop`):
+    a compiled MuJoCo plant, a controller with a compiled law, no per-tick callback."""
+    return (on_tick is None and hasattr(task.controller, "compiled_law")
+            and hasattr(task.plant, "loop_views") and bool(getattr(task.plant, "compiled", False)))
+
+
+def _threads() -> int:
+    """Threads for a batch of compiled rollouts: numba's thread count (``sweep --workers``
+    sets it), else the cores."""
+    try:
+        import numba
+
+        return max(1, numba.get_num_threads())
+    except ImportError:  # pragma: no cover - no compiled loop without numba
+        return os.cpu_count() or 1
 
 
 def rollout_many(tasks: Sequence[RolloutTask], *, raise_on_failure: bool = False,
@@ -247,21 +317,28 @@ def rollout_many(tasks: Sequence[RolloutTask], *, raise_on_failure: bool = False
 
     if len({id(t.plant) for t in tasks}) != len(tasks):
         raise ValueError("rollout_many needs a distinct plant for every task")
+    start = time.perf_counter()
+
+    def drive(run: _Run) -> _Run:
+        while not run.done:
+            check_interrupt()
+            run.advance(raise_on_failure)
+        return run
+
+    threads = min(len(tasks), _threads())
+    if threads > 1 and all(_compilable(t, on_tick) for t in tasks):
+        # compiled loops release the GIL: a run per thread, set up there too (a run's Python
+        # set-up overlaps the others' compiled ticks)
+        with ThreadPoolExecutor(threads) as pool:
+            runs = [f.result() for f in [pool.submit(lambda t: drive(_Run(t, frame_rate, None)),
+                                                     task) for task in tasks]]
+        wall = time.perf_counter() - start
+        return [run.trajectory(wall, len(runs)) for run in runs]
     runs = [_Run(task, frame_rate, on_tick) for task in tasks]
     cache: dict = {}
-    start = time.perf_counter()
-    if len(runs) == 1:  # the same loop without the batch's lists
-        run = runs[0]
-        plant = run.task.plant
-        stepper, n = plant.stepper, plant.params.sim.steps_per_tick
-        while not run.done:
-            if run.k % 64 == 0:
-                check_interrupt()
-            spool = run.decide()
-            if spool is None:
-                break
-            plant.command(spool)
-            run.finish(stepper.steps(n, stepper.spool), raise_on_failure)
+    if len(runs) == 1 or all(r.compiled for r in runs):
+        for run in runs:
+            drive(run)
     else:
         while True:
             check_interrupt()

@@ -170,10 +170,36 @@ def run(spec: RunSpec, on_tick: Any = None) -> RunResult:
     return RunResult(spec, traj, _metrics(spec, traj))
 
 
+def _threaded(spec: RunSpec) -> bool:
+    """Whether ``spec`` runs in the compiled tick loop (:mod:`mjflex.tick_loop`): the MuJoCo
+    plant on the compiled engine, a controller with a compiled law."""
+    from mjflex.engine import available
+
+    return (spec.plant == "mujoco" and spec.compiled is not False and available()
+            and hasattr(make_controller(spec), "compiled_law"))
+
+
+def _guarded(spec: RunSpec) -> RunResult | str:
+    try:
+        return run(spec)
+    except Exception as exc:  # noqa: BLE001 - reported in its place
+        return f"{type(exc).__name__}: {exc}"
+
+
 def run_batch(specs: list[RunSpec]) -> list[RunResult | str]:
-    """:func:`run` for many specs in lockstep (:func:`~mjflex.rollout.rollout_many`: their
-    physics steps together on all cores); a spec that cannot be set up or run gives the text of
-    its exception instead, without stopping the others."""
+    """:func:`run` for many specs at once; a spec that cannot be set up or run gives the text
+    of its exception instead, without stopping the others. Specs that run in the compiled tick
+    loop, which releases the GIL, run whole (set-up, rollout, metrics) on numba's thread count
+    of threads; the others in lockstep (:func:`~mjflex.rollout.rollout_many`: their physics
+    steps together on all cores)."""
+    from mjflex.rollout import _threads
+
+    threads = min(len(specs), _threads())
+    if threads > 1 and all(_threaded(s) for s in specs):
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(threads) as pool:
+            return list(pool.map(_guarded, specs))
     out: list[RunResult | str] = [""] * len(specs)
     tasks, where = [], []
     for i, spec in enumerate(specs):

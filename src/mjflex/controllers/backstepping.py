@@ -42,8 +42,9 @@ import numpy as np
 from mjflex._jit import jit
 from mjflex._records import pack
 from mjflex.analytic import ArmModel, arm_drift_and_input
-from mjflex.controllers.base import Setup
+from mjflex.controllers.base import LAW_HYBRID, LawPack, Setup
 from mjflex.controllers.config import HybridConfig
+from mjflex.controllers.estimation import observer_step
 from mjflex.controllers.model_based import ModelBasedController
 from mjflex.controllers.nominal import NominalModel
 from mjflex.controllers.surface import (
@@ -224,6 +225,29 @@ def _spool_core(arm, d, cyl, x0, x1, x2, x3, p1, p2):
 
 
 @jit
+def hybrid_tick(arm, d, cyl, built, gain, x, mem, scalars, theta, tip, p1, p2, q1, thd, q1d):
+    """One tick of :class:`HybridBackstepping` from what the sensors read: the observer's step
+    (:func:`~.estimation.observer_step`, driven by T_f of the cylinder as built, ``built``) when
+    ``scalars`` = (dt, C1, observer) says so, else the raw states (θ, q1, θ̇, q̇1), then the
+    spool law (:func:`_spool_core`). Returns (x_v, T_v, s, z, T_f); the one path of the
+    controller, called from Python and from the compiled tick loop alike."""
+    if scalars[2] != 0.0:
+        observer_step(arm, gain, x, mem, scalars[0], scalars[1], theta, tip,
+                      cylinder_torque(built, p1, p2, theta))
+        return _spool_core(arm, d, cyl, x[0], x[1], x[2], x[3], p1, p2)
+    return _spool_core(arm, d, cyl, theta, q1, thd, q1d, p1, p2)
+
+
+@jit
+def _hybrid_entry(arm, d, cyl, built, gain, x, mem, scalars, theta, tip, p1, p2, q1, thd, q1d):
+    return hybrid_tick(arm[0], d[0], cyl[0], built[0], gain, x, mem, scalars, theta, tip, p1,
+                       p2, q1, thd, q1d)
+
+
+HYBRID_DIAGNOSTICS = ("T_v", "s", "z", "T_f")
+
+
+@jit
 def _virtual_entry(arm, d, cyl, theta, q1, thd, q1d):
     return _virtual_core(arm[0], d[0], cyl[0], theta, q1, thd, q1d)
 
@@ -279,6 +303,40 @@ class HybridBackstepping(ModelBasedController):
 
     def _law(self, x: np.ndarray, meas: Observation) -> tuple[float, dict[str, float]]:
         return spool_law(self.model, self.design, x, meas.p1, meas.p2)
+
+    def reset(self, setup: Setup) -> None:
+        super().reset(setup)
+        self._pack = self._make_pack()
+
+    def set_target(self, theta_final: float) -> None:
+        super().set_target(theta_final)
+        self._pack = self._make_pack()
+
+    def _make_pack(self) -> LawPack:
+        obs = self.observer
+        dt = 1.0 / self._setup.params.sim.control_rate
+        if obs is None:  # placeholders: the law reads the raw states
+            gain, x, mem = np.zeros((4, 2)), np.zeros(4), np.zeros(2)
+        else:
+            gain, x, mem = obs.gain, obs.x, obs.mem
+        scalars = np.array([dt, self.model.arm.C1, 0.0 if obs is None else 1.0])
+        return LawPack(LAW_HYBRID, scalars, HYBRID_DIAGNOSTICS, self.model.arm.record,
+                       self.design.record, self.model.cylinder_record, self._cylinder, gain,
+                       x, mem)
+
+    def compiled_law(self) -> LawPack:
+        """The law as the compiled tick loop runs it (:func:`hybrid_tick`; ``scalars`` = dt,
+        C1, observer on)."""
+        return self._pack
+
+    def __call__(self, meas: Observation) -> float:
+        p = self._pack
+        spool, t_v, s, z, t_f = _hybrid_entry(
+            p.arm, p.design, p.cyl, p.built, p.gain, p.x, p.mem, p.scalars, float(meas.theta),
+            float(meas.tip_deflection), float(meas.p1), float(meas.p2), float(meas.q1),
+            float(meas.theta_dot), float(meas.q1_dot))
+        self.diagnostics = {"T_v": t_v, "s": s, "z": z, "T_f": t_f}
+        return spool
 
     def gains(self) -> dict[str, Any]:
         out = super().gains()

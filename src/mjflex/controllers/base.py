@@ -7,17 +7,49 @@ A controller is designed from parameters by a pure function, then holds only its
     ctrl.set_target(theta)     # a new move mid-run (the controller plans it)
     ctrl.diagnostics           # latest internal signals (T_v, s, z, ...) for logging
     ctrl.gains()               # every gain and design choice, for the run's ``params``
+    ctrl.compiled_law()        # optional: the law as the compiled tick loop runs it (LawPack)
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
+
+import numpy as np
 
 from mjflex.interface import Observation
 from mjflex.params import Params
 
-__all__ = ["Controller", "Setup"]
+__all__ = ["Controller", "Setup", "LawPack", "LAW_OPEN_LOOP", "LAW_HYBRID"]
+
+LAW_OPEN_LOOP = 0  # mjflex.controllers.open_loop.open_loop_tick
+LAW_HYBRID = 1  # mjflex.controllers.backstepping.hybrid_tick
+
+
+class LawPack(NamedTuple):
+    """A controller's law as the compiled tick loop (:mod:`mjflex.tick_loop`) runs it: which law
+    (``kind``), its records and its live memory. The arrays are the controller's own (the loop
+    updates them in place), so the Python call and the compiled loop can take turns tick by
+    tick. What a law does not use is ``None`` (the loop passes placeholders of the same types:
+    every law shares one compiled signature).
+
+    - ``arm``, ``design``, ``cyl``, ``built``: packed records (the nominal arm, the law's design,
+      the nominal cylinder, the cylinder as built);
+    - ``gain`` (4, 2), ``x`` (4,), ``mem``: observer gain, estimate and memory;
+    - ``scalars``: the law's numbers and memory (each law documents its layout);
+    - ``diagnostics``: the names of the values the law reports each tick, in order.
+    """
+
+    kind: int
+    scalars: np.ndarray
+    diagnostics: tuple[str, ...] = ()
+    arm: np.ndarray | None = None
+    design: np.ndarray | None = None
+    cyl: np.ndarray | None = None
+    built: np.ndarray | None = None
+    gain: np.ndarray | None = None
+    x: np.ndarray | None = None
+    mem: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

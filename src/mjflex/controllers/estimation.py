@@ -31,7 +31,7 @@ from mjflex.controllers.config import ObserverConfig
 from mjflex.controllers.surface import linearize
 
 __all__ = ["identify_payload", "calibrate_stiffness", "ObserverDesign", "design_observer",
-           "ModalObserver"]
+           "ModalObserver", "OBSERVER_MEM", "observer_step"]
 
 
 def identify_payload(arm: ArmModel, theta: float, tip_deflection: float, torque: float) -> float:
@@ -115,12 +115,14 @@ _held_torque_step = make_rk4_step(_held_torque_rhs)
 
 
 @jit
-def _observer_core(arm, gain, x, have_torque, u, dt, theta, tip, c1):
-    """One tick of :class:`ModalObserver` in place on ``x``: RK4 (two substeps,
-    :func:`~mjflex.analytic.make_rk4_step`) of the nominal model under the held torque ``u``, then
-    the Kalman correction on (θ, w); ``arm`` is the packed arm record."""
-    if have_torque:
-        args = (arm[0], u)
+def observer_step(arm, gain, x, mem, dt, c1, theta, tip, torque):
+    """One tick of :class:`ModalObserver` in place on ``x`` (θ, q1, θ̇, q̇1): RK4 (two substeps,
+    :func:`~mjflex.analytic.make_rk4_step`) of the nominal model under the torque held since the
+    last tick, then the Kalman correction on the measured (θ, w); ``torque`` (measured now)
+    drives the next prediction. ``arm`` is an :data:`~mjflex.analytic.ARM_DTYPE` record, ``mem``
+    the observer's memory :data:`OBSERVER_MEM` (updated)."""
+    if mem[0] != 0.0:
+        args = (arm, mem[1])
         scratch = np.empty_like(x)
         for _ in range(2):
             _held_torque_step(args, x, dt / 2, scratch)
@@ -128,30 +130,41 @@ def _observer_core(arm, gain, x, have_torque, u, dt, theta, tip, c1):
     e1 = tip - c1 * x[1]
     for i in range(4):
         x[i] = x[i] + (gain[i, 0] * e0 + gain[i, 1] * e1)
+    mem[0] = 1.0
+    mem[1] = torque
+
+
+@jit
+def _observer_entry(arm, gain, x, mem, dt, c1, theta, tip, torque):
+    observer_step(arm[0], gain, x, mem, dt, c1, theta, tip, torque)
+
+
+OBSERVER_MEM = ("started", "torque")  # the observer's memory besides x̂: 1 after the first
+# tick, and the torque [N·m] measured then, held over the next prediction
 
 
 class ModalObserver:
     """x̂ of the one-mode model: predict with the nonlinear model under the measured torque
-    (RK4, two substeps per tick), correct with the steady-state Kalman gain on (θ, w)."""
+    (RK4, two substeps per tick), correct with the steady-state Kalman gain on (θ, w).
+
+    Its state lives in arrays (``x``, ``mem``: :data:`OBSERVER_MEM`, ``gain``) that the Python
+    call and the compiled tick loop (:mod:`mjflex.tick_loop`) update in place alike."""
 
     def __init__(self, arm: ArmModel, design: ObserverDesign, x0: np.ndarray) -> None:
         self.arm = arm
         self.design = design
         self.x = np.array(x0, dtype=float)
-        self._torque = 0.0
-        self._started = False
-        self._gain = np.ascontiguousarray(design.gain, dtype=float)
+        self.mem = np.zeros(len(OBSERVER_MEM))
+        self.gain = np.ascontiguousarray(design.gain, dtype=float)
 
     def retune(self, design: ObserverDesign) -> None:
         """Take a new gain (a new operating point) and keep the estimate."""
         self.design = design
-        self._gain = np.ascontiguousarray(design.gain, dtype=float)
+        self.gain[:] = design.gain
 
     def update(self, theta: float, tip_deflection: float, torque: float) -> np.ndarray:
         """Advance to this tick with last tick's torque, then correct with the measured θ and w;
         ``torque`` (from the measured pressures) drives the next prediction."""
-        _observer_core(self.arm.record, self._gain, self.x, self._started, self._torque,
-                       self.design.dt, float(theta), float(tip_deflection), self.arm.C1)
-        self._torque = float(torque)
-        self._started = True
+        _observer_entry(self.arm.record, self.gain, self.x, self.mem, self.design.dt,
+                        self.arm.C1, float(theta), float(tip_deflection), float(torque))
         return self.x

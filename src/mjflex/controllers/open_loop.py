@@ -6,7 +6,10 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from mjflex.controllers.base import Setup
+import numpy as np
+
+from mjflex._jit import jit
+from mjflex.controllers.base import LAW_OPEN_LOOP, LawPack, Setup
 from mjflex.controllers.config import OpenLoopConfig, configure
 from mjflex.hydraulics import CylinderGeometry
 from mjflex.interface import Observation
@@ -44,6 +47,15 @@ def default_step_spool(params: Params, theta0: float, theta_final: float, force:
     return sign * speed / (h.flow_gain * math.sqrt(head / (a1**3 + a2**3)))
 
 
+@jit
+def open_loop_tick(scalars, theta: float) -> float:
+    """The spool of :class:`OpenLoopStep` this tick; ``scalars`` = (spool [m], target [rad],
+    direction ±1, closed 0/1), the valve closing for good once θ reaches the target."""
+    if scalars[3] == 0.0 and (theta - scalars[1]) * scalars[2] >= 0.0:
+        scalars[3] = 1.0
+    return 0.0 if scalars[3] != 0.0 else scalars[0]
+
+
 class OpenLoopStep:
     """Constant spool from t = 0 until θ crosses θ_final, then the valve closes (x_v = 0).
 
@@ -59,11 +71,18 @@ class OpenLoopStep:
         if spool is not None:
             options["spool"] = spool
         self.config = configure(OpenLoopConfig, config, options)
-        self.spool = 0.0
-        self.closed = False
+        self._state = np.zeros(4)  # open_loop_tick's scalars: spool, target, sign, closed
         self.diagnostics: dict[str, float] = {}
-        self._target = 0.0
-        self._sign = 1.0
+
+    @property
+    def spool(self) -> float:
+        """The spool [m] the valve opens to."""
+        return float(self._state[0])
+
+    @property
+    def closed(self) -> bool:
+        """Whether the valve has closed (θ reached the target)."""
+        return bool(self._state[3])
 
     def reset(self, setup: Setup) -> None:
         self._params = setup.params
@@ -74,13 +93,12 @@ class OpenLoopStep:
 
     def _plan(self, theta: float, target: float, torque: float) -> None:
         """Open toward ``target`` from ``theta`` holding ``torque`` [N·m] now."""
-        self._target = target
-        self._sign = 1.0 if target >= theta else -1.0
+        sign = 1.0 if target >= theta else -1.0
         force = torque / self._geometry.derivatives(theta)[1]
         cfg = self.config
-        self.spool = (math.copysign(cfg.spool, self._sign) if cfg.spool is not None else
-                      default_step_spool(self._params, theta, target, force, cfg.travel_time))
-        self.closed = False
+        spool = (math.copysign(cfg.spool, sign) if cfg.spool is not None else
+                 default_step_spool(self._params, theta, target, force, cfg.travel_time))
+        self._state[:] = (spool, target, sign, 0.0)
 
     def set_target(self, theta_final: float) -> None:
         """A new target mid-run: the valve reopens toward it at the next tick."""
@@ -90,9 +108,11 @@ class OpenLoopStep:
         if self._pending is not None:
             self._plan(obs.theta, self._pending, obs.torque)
             self._pending = None
-        if not self.closed and (obs.theta - self._target) * self._sign >= 0.0:
-            self.closed = True
-        return 0.0 if self.closed else self.spool
+        return open_loop_tick(self._state, float(obs.theta))
+
+    def compiled_law(self) -> LawPack:
+        """The law as the compiled tick loop runs it (:func:`open_loop_tick`)."""
+        return LawPack(LAW_OPEN_LOOP, self._state)
 
     def gains(self) -> dict[str, Any]:
         return {"open_loop_spool_m": self.spool, "travel_time_s": self.config.travel_time}

@@ -1,0 +1,137 @@
+"""The compiled closed loop: many control ticks of the MuJoCo plant and a compiled law in one call.
+
+:func:`run_ticks` runs ticks k0 .. k1−1 of a rollout without returning to Python, each tick what
+:func:`mjflex.rollout.rollout_many` does in Python::
+
+    observe (observe_chain) -> sensors (read_sensors, noise drawn beforehand) -> law (law_tick)
+    -> record the tick -> hold the spool over the tick's physics steps (engine.run_steps)
+
+with the recording (the contract's columns, the law's diagnostics, the boom frames) written
+straight into the rollout's arrays, and the plant's divergence and stroke bounds checked after
+every tick: at a tick that might fail them the loop returns, and the plant's own check in Python
+(``finish_tick``) decides and words the failure. The law's state is the controller's own arrays
+(:class:`~mjflex.controllers.base.LawPack`), so a tick decided in Python (a move, an event, the
+last tick) and a compiled chunk take turns on one state.
+
+Which ticks Python keeps: a move's tick (the controller redesigns), an event's tick (the plant
+changes), the last tick, and every tick when an ``on_tick`` callback watches. A chunk is at most
+:data:`CHUNK_TICKS` long, so Ctrl-C is seen within a few ms. Compiled without the GIL: the
+rollouts of a sweep run on threads (:func:`mjflex.rollout.rollout_many`). The plain-Python
+rollout is the reference; both give the same trajectory to round-off (tested bit for bit).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mjflex._jit import jit
+from mjflex._records import pack
+from mjflex.analytic import ARM_DTYPE
+from mjflex.controllers.backstepping import HYBRID_DTYPE, hybrid_tick
+from mjflex.controllers.base import LAW_HYBRID, LawPack
+from mjflex.controllers.open_loop import open_loop_tick
+from mjflex.engine import run_steps
+from mjflex.hydraulics.stepper import CYLINDER_DTYPE
+from mjflex.mujoco_plant import observe_chain
+from mjflex.sensors import read_sensors
+
+__all__ = ["CHUNK_TICKS", "law_tick", "run_ticks", "law_arguments"]
+
+CHUNK_TICKS = 1000  # ticks per compiled call at most: an interrupt check between calls, and a
+# thread that waits for the GIL there (5 ms at most) waits once per ~60 ms of compiled ticks
+
+
+@jit
+def law_tick(kind, arm, design, cyl, built, gain, x, mem, scalars, theta, tip, p1, p2, q1, thd,
+             q1d, diag):
+    """The spool of the law ``kind`` (:data:`~mjflex.controllers.base.LAW_HYBRID`, else the
+    open-loop step) for what the sensors read; its diagnostics into ``diag``."""
+    if kind == LAW_HYBRID:
+        spool, t_v, s, z, t_f = hybrid_tick(arm, design, cyl, built, gain, x, mem, scalars,
+                                            theta, tip, p1, p2, q1, thd, q1d)
+        diag[0], diag[1], diag[2], diag[3] = t_v, s, z, t_f
+        return spool
+    return open_loop_tick(scalars, theta)
+
+
+@jit(nogil=True)
+def run_ticks(step1, step2, model, data, cyl, state, spool, length, velocity, ctrl, bias, act,
+              dt, n_steps,
+              qpos, qvel, theta_q, theta_v, flex_q, flex_v, seg, proj, w, wd, moment, moment_k,
+              root_k, root_c,
+              warning, bad, max_hinge, max_speed, y_lo, y_hi,
+              xpos, site_xpos, bodies, pin, base,
+              kind, arm, design, lcyl, built, gain, x, mem, scalars,
+              sigma, step, noise,
+              rows, ys, timed, diag, frame_t, frame_boom, frame_pin, frame_base, every,
+              frame, t, target, payload, k0, k1):
+    """Ticks ``k0`` .. ``k1`` − 1 (module docstring); the arguments are the plant's
+    (:meth:`~mjflex.mujoco_plant.MujocoPlant.loop_views`), the law's (:func:`law_arguments`),
+    the sensors' (σ, steps, the chunk's noise block) and the rollout's arrays, then the frame
+    count, the plant time ``t`` [s] at tick k0, the target and payload in force.
+
+    Returns (k, clamped, frame): the tick whose physics ran last (k1 − 1, or the first tick
+    after which the plant might have failed), the cavitation-clamped steps of the chunk and the
+    frame count."""
+    clamped = 0
+    a = act[0]
+    law = (arm[0], design[0], lcyl[0], built[0])  # the packed records, unpacked once
+    k = k0
+    while True:
+        (theta, thd, q1, q1d, tip, p1, p2, y, torque, _, root, _, _) = observe_chain(
+            qpos, qvel, theta_q, theta_v, flex_q, flex_v, seg, proj, w, wd, state[0], cyl[0],
+            length, moment, a, moment_k, root_k, root_c)
+        m_theta, m_tip, m_p1, m_p2 = read_sensors(sigma, step, noise[k - k0], theta, tip, p1,
+                                                  p2)
+        u = law_tick(kind, law[0], law[1], law[2], law[3], gain, x, mem, scalars, m_theta,
+                     m_tip, m_p1, m_p2, q1, thd, q1d, diag[k])
+        timed[k, 0], timed[k, 1], timed[k, 2] = target, payload, root
+        r = rows[k]
+        r[0], r[1], r[2], r[3], r[4], r[5] = t, theta, thd, q1, q1d, tip
+        r[6], r[7], r[8], r[9] = u, torque, p1, p2
+        ys[k] = y
+        if every > 0 and k % every == 0:
+            frame_t[frame] = t
+            for j in range(bodies.size):
+                for c in range(3):
+                    frame_boom[frame, j, c] = xpos[bodies[j], c]
+            for c in range(3):
+                frame_pin[frame, c] = site_xpos[pin, c]
+                frame_base[c] = site_xpos[base, c]
+            frame += 1
+        spool[0] = u
+        clamped += run_steps(step1, step2, model, data, cyl, state, spool, length, velocity,
+                             ctrl, bias, act, dt, n_steps)
+        for _ in range(n_steps):
+            t += dt
+        if k == k1 - 1:
+            return k, clamped, frame
+        _, _, _, _, _, p1, p2, y, _, _, _, hinge, speed = observe_chain(
+            qpos, qvel, theta_q, theta_v, flex_q, flex_v, seg, proj, w, wd, state[0], cyl[0],
+            length, moment, a, moment_k, root_k, root_c)
+        if not (hinge <= max_hinge and speed <= max_speed and warning[bad] == 0
+                and y_lo <= y <= y_hi and math.isfinite(p1 + p2 + qpos.sum() + qvel.sum())):
+            return k, clamped, frame
+        k += 1
+
+
+_PLACEHOLDERS = None
+
+
+def _placeholders() -> tuple:
+    global _PLACEHOLDERS
+    if _PLACEHOLDERS is None:
+        _PLACEHOLDERS = tuple(pack(dt, {n: 0.0 for n in dt.names})
+                              for dt in (ARM_DTYPE, HYBRID_DTYPE, CYLINDER_DTYPE, CYLINDER_DTYPE)
+                              ) + (np.zeros((4, 2)), np.zeros(4), np.zeros(2))
+    return _PLACEHOLDERS
+
+
+def law_arguments(law: LawPack) -> tuple:
+    """``law``'s part of :func:`run_ticks`' arguments (kind, records, observer arrays,
+    scalars), with placeholders of the same types for what the law does not use."""
+    fields = (law.arm, law.design, law.cyl, law.built, law.gain, law.x, law.mem)
+    return (law.kind, *(v if v is not None else p for v, p in zip(fields, _placeholders(),
+                                                                  strict=True)), law.scalars)

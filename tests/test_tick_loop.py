@@ -1,0 +1,119 @@
+"""The compiled tick loop (mjflex.tick_loop) against the rollout's Python ticks, bit for bit.
+
+An ``on_tick`` callback makes the rollout decide every tick in Python (the reference: the same
+compiled plant stepper, the controller called from Python); without one, the ticks between
+moves and events run in :func:`mjflex.tick_loop.run_ticks`. Every recorded series, the boom
+frames, the cavitation and end-stop times, and the failure must be equal: the loop is the same
+arithmetic, so round-off is no excuse for a difference.
+"""
+
+from __future__ import annotations
+
+import math
+import numpy as np
+import pytest
+
+from mjflex.engine import available
+from mjflex.params import Params
+from mjflex.presets import preset_params
+from mjflex.rollout import rollout_many
+from mjflex.sensors import SensorModel
+from mjflex.simulate import RunSpec, _task, run
+from mjflex.timeline import Move, PayloadChange, Timeline, TipForce
+
+pytestmark = pytest.mark.skipif(not available(), reason="needs the compiled engine")
+
+DEG = math.radians
+
+
+def _python_ticks(*_):  # an on_tick callback: the rollout then decides every tick in Python
+    return None
+
+
+def assert_same(a, b) -> None:
+    ca, cb = a.columns(), b.columns()
+    assert ca.keys() == cb.keys()
+    for key in ca:
+        np.testing.assert_array_equal(ca[key], cb[key], err_msg=key)
+    for key in ("t", "boom", "pin", "base"):
+        np.testing.assert_array_equal(a.meta["frames"][key], b.meta["frames"][key], err_msg=key)
+    assert a.failure == b.failure
+    assert a.meta["failure_kind"] == b.meta["failure_kind"]
+    assert a.cavitation_time_s == b.cavitation_time_s
+    assert a.meta["end_stop_time_s"] == b.meta["end_stop_time_s"]
+    assert a.meta["hydraulic_energy_j"] == b.meta["hydraulic_energy_j"]
+    assert a.steps == b.steps
+
+
+def both(spec: RunSpec):
+    fast = run(spec).trajectory
+    slow = run(spec, on_tick=_python_ticks).trajectory
+    return fast, slow
+
+
+CASES = {
+    # the default: observer, identification, 1.2 s = two chunks of the loop
+    "backstepping": RunSpec(duration=1.2),
+    "backstepping raw states": RunSpec(duration=0.6, observer=False, identify=False),
+    "open loop down": RunSpec(controller="open-loop", theta0=DEG(70), theta_final=DEG(40),
+                              duration=0.8),
+    # noise and quantisation: the draws are taken in blocks and must be the same numbers
+    "noisy sensors": RunSpec(params=Params().replace(sensor_noise=1.0, sensor_resolution=1.0),
+                             duration=0.7),
+    # moves and events are ticks Python decides; the loop runs between them
+    "moves and events": RunSpec(
+        duration=1.5, theta_final=DEG(50),
+        timeline=Timeline(moves=(Move(0.0, DEG(50)), Move(0.6, DEG(35))),
+                          events=(PayloadChange(0.3, 250.0), TipForce(0.45, 500.0, -800.0, 0.2),
+                                  PayloadChange(1.1, 0.0)))),
+    "realistic preset": RunSpec(params=preset_params("realistic"), preset="realistic",
+                                duration=0.8),
+}
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_compiled_loop_equals_python_ticks(name):
+    fast, slow = both(CASES[name])
+    assert fast.meta["compiled"] and slow.meta["compiled"]
+    assert_same(fast, slow)
+
+
+@pytest.mark.parametrize("stops", [True, False])
+def test_a_failing_run_fails_alike(stops):
+    # the valve wide open drives the piston through its end stop (end stops on) or out of its
+    # stroke (off): both loops stop at the same tick with the same message
+    params = Params() if stops else Params().replace(end_stop_stiffness=0.0)
+    spec = RunSpec(controller="open-loop", params=params, theta0=DEG(30), theta_final=DEG(89),
+                   options={"spool": 4e-3}, duration=3.0)
+    fast, slow = both(spec)
+    assert fast.failure is not None
+    assert ("end stop" if stops else "left its stroke") in fast.failure
+    assert fast.t[-1] < 1.0
+    assert_same(fast, slow)
+
+
+def test_threads_give_what_each_run_gives_alone():
+    specs = [RunSpec(duration=0.5, params=Params().replace(payload=m)) for m in (0.0, 300.0,
+                                                                                   600.0)]
+    alone = [rollout_many([_task(s)])[0] for s in specs]
+    together = rollout_many([_task(s) for s in specs])  # threads: one compiled run each
+    for a, b in zip(alone, together, strict=True):
+        assert_same(a, b)
+
+
+def test_noise_block_and_give_back_are_the_scalar_draws():
+    params = Params().replace(sensor_noise=1.0)
+    one, blocks = SensorModel(params), SensorModel(params)
+    from mjflex.interface import Observation
+
+    obs = Observation(0.0, 0.5, 0.0, 0.0, 0.0, 0.01, 5e6, 2e6, 1.0, 1e4)
+    scalar = [one(obs) for _ in range(7)]
+    block = blocks.noise_block(5)
+    blocks.give_back(block[2:])  # three rows unread: the next readings take them
+    sigma = blocks.sigma
+    read = [obs._replace(theta=obs.theta + sigma[0] * row[0],
+                         tip_deflection=obs.tip_deflection + sigma[1] * row[1],
+                         p1=obs.p1 + sigma[2] * row[2], p2=obs.p2 + sigma[2] * row[3])
+            for row in block[:2]]
+    read += [blocks(obs) for _ in range(5)]
+    assert read == scalar
