@@ -10,6 +10,7 @@ arithmetic, so round-off is no excuse for a difference.
 from __future__ import annotations
 
 import math
+
 import numpy as np
 import pytest
 
