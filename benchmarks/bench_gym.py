@@ -6,20 +6,21 @@
    ``gymnasium.make`` returns it (with its checker wrappers), against the ten bare ``mj_step``
    calls each step contains: ``mj_step(m, d, 10 n)`` in C on the same model from the same state
    (target: a step at most 3x their cost).
-2. Batched: ``FlexBoomVectorEnv(B).step`` (one ``step_batch`` over all B cranes), the same with
+2. Batched: ``FlexBoomVectorEnv(B).step`` (one ``ObservedBatch`` region over all B cranes), the
+   same with
    ``parallel=False`` (the plants stepped one by one) and ``SyncVectorEnv`` over B
    ``FlexBoomEnv``, env steps per second, against bare ``mj_step``
    throughput of the same B models on the same cores (one thread per core, each stepping its
-   share of the models in C; target: >= 70 %). The share of the wall time spent inside
-   ``step_batch`` says what dominates the rest.
+   share of the models in C; target: >= 70 %). The share of the wall time spent in the physics
+   call says what dominates the rest.
 
 Runs are interleaved (this VM's speed drifts); the action holds the spool that holds the boom
 plus a small sine, so no episode ends inside a timing. A benchmark, not a test.
 
-``step_batch`` opens one parallel region per tick (numba ``prange``); with numba's default
-OpenMP layer a region whose worker thread has gone to sleep costs milliseconds on this VM, which
-then dominates. The engine's threading is not this benchmark's to set, but its effect can be
-seen by running it under ``NUMBA_THREADING_LAYER=workqueue`` or ``OMP_WAIT_POLICY=ACTIVE``.
+The batch opens one parallel region per tick (numba ``prange``); with numba's default OpenMP
+layer the worker threads sleep between ticks and waking them costs tens of µs a tick here.
+``OMP_WAIT_POLICY=ACTIVE python benchmarks/bench_gym.py`` keeps them spinning; the first line
+printed says which setting ran.
 """
 
 from __future__ import annotations
@@ -105,12 +106,12 @@ def single(repeats: int, ticks: int) -> None:
 def batched(repeats: int, ticks: int, batches: list[int]) -> None:
     print(f"## 2. batched: {ticks} steps of B cranes per timing, {CORES} cores")
     duration = (ticks + 10) / 1000.0
-    real_step_batch = gym_vector.step_batch
+    real_tick = gym_vector.FlexBoomVectorEnv._tick
     inside = [0.0]
 
-    def timed_step_batch(*args, **kwargs):
+    def timed_tick(self, live):
         start = time.perf_counter()
-        out = real_step_batch(*args, **kwargs)
+        out = real_tick(self, live)
         inside[0] += time.perf_counter() - start
         return out
 
@@ -129,13 +130,13 @@ def batched(repeats: int, ticks: int, batches: list[int]) -> None:
                 acts = actions(hold, ticks)
                 bare = bare_seconds([p.model for p in plants], [p.data for p in plants],
                                     10 * ticks, CORES)
-                gym_vector.step_batch = timed_step_batch
+                gym_vector.FlexBoomVectorEnv._tick = timed_tick
                 inside[0] = 0.0
                 start = time.perf_counter()
                 for a in acts:
                     env.step(a)
                 wall = time.perf_counter() - start
-                gym_vector.step_batch = real_step_batch
+                gym_vector.FlexBoomVectorEnv._tick = real_tick
                 if rep:
                     rows[name][0].append(b * ticks / wall)
                     rows[name][1].append(100 * bare / wall)
@@ -146,10 +147,17 @@ def batched(repeats: int, ticks: int, batches: list[int]) -> None:
             line = (f"B = {b:3d} {label:18s}: {spread(rate, '.0f')} env steps/s, "
                     f"{spread(ratio, '.0f')} % of bare mj_step throughput")
             if name == "vector":
-                line += f"; {spread(share, '.0f')} % of the wall time inside step_batch"
+                line += f"; {spread(share, '.0f')} % of the wall time in the physics call"
             print(line)
         for env in (vec, serial, sync):
             env.close()
+
+
+def settings() -> str:
+    import numba
+
+    return (f"numba threads {numba.get_num_threads()}, OMP_WAIT_POLICY="
+            f"{os.environ.get('OMP_WAIT_POLICY', '(unset)')}")
 
 
 def main() -> None:
@@ -160,6 +168,7 @@ def main() -> None:
     ap.add_argument("--batches", default="2,8,32")
     ap.add_argument("--only", choices=("single", "batched"), default=None)
     args = ap.parse_args()
+    print(f"# {settings()}")
     if args.only != "batched":
         single(args.repeats, args.ticks)
     if args.only != "single":

@@ -362,11 +362,21 @@ class MujocoPlant(HydraulicBook, SteppedPlant):
 
     def observe(self) -> Observation:
         d, ix = self.data, self.index
-        theta, thd, q1, q1d, tip, p1, p2, y, torque, spool, root, hinge, speed = observe_chain(
+        return self._observation(observe_chain(
             d.qpos, d.qvel, ix.theta_q, ix.theta_v, ix.flex_q, ix.flex_v, self._seg,
             self._proj, self._w, self._wd, self.hydraulic_state[0], self.cylinders[0],
             d.actuator_length, d.actuator_moment, ix.actuator, self._moment_k, self._root_k,
-            self._root_c)
-        self._max_hinge, self._max_speed = hinge, speed
-        return Observation(float(d.time), theta, thd, q1, q1d, tip, p1, p2, y, torque, spool,
-                           root)
+            self._root_c))
+
+    def finish_observed(self, clamped: int, values: np.ndarray) -> Observation:
+        """:meth:`finish_tick` for a tick whose :func:`observe_chain` values were computed
+        with its physics (:func:`mjflex.tick_loop.step_observe_batch`)."""
+        self._cav += clamped
+        obs = self._observation(values.tolist())
+        self._check(obs)
+        return obs
+
+    def _observation(self, values) -> Observation:
+        """The Observation of :func:`observe_chain`'s values (the divergence measures kept)."""
+        self._max_hinge, self._max_speed = values[11], values[12]
+        return Observation(float(self.data.time), *values[:11])

@@ -299,11 +299,12 @@ def rollout_many(tasks: Sequence[RolloutTask], *, raise_on_failure: bool = False
                  frame_rate: float = 50.0,
                  on_tick: Callable[[Observation, float, dict[str, float]], None] | None = None,
                  ) -> list[Trajectory]:
-    """Run the closed loops of ``tasks`` in lockstep; trajectories in input order.
+    """Run the closed loops of ``tasks``; trajectories in input order.
 
     Each control tick (``control_rate``), every live controller is called with what its
     sensors read (:class:`~mjflex.sensors.SensorModel`), then the plants step the tick with
-    their spools held (zero-order hold), the compiled MuJoCo plants together on all cores. The
+    their spools held (zero-order hold): compiled runs on threads (one per numba thread),
+    the others in lockstep, the compiled MuJoCo plants' physics together on all cores. The
     trajectories record the true state. A run that diverges or leaves the cylinder stroke stops
     early: its trajectory is cut there and ``failure`` holds the message (or, with
     ``raise_on_failure``, the :class:`~mjflex.interface.SimulationError` propagates); the

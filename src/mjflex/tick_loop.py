@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from mjflex._jit import jit
+from mjflex._jit import CACHE_DIR, HAVE_NUMBA, jit
 from mjflex._records import pack
 from mjflex.analytic import ARM_DTYPE
 from mjflex.controllers.backstepping import HYBRID_DTYPE, hybrid_tick
@@ -37,7 +37,8 @@ from mjflex.hydraulics.stepper import CYLINDER_DTYPE
 from mjflex.mujoco_plant import observe_chain
 from mjflex.sensors import read_sensors
 
-__all__ = ["CHUNK_TICKS", "law_tick", "run_ticks", "law_arguments"]
+__all__ = ["CHUNK_TICKS", "law_tick", "run_ticks", "law_arguments", "step_observe_batch",
+           "ObservedBatch"]
 
 CHUNK_TICKS = 1000  # ticks per compiled call at most: an interrupt check between calls, and a
 # thread that waits for the GIL there (5 ms at most) waits once per ~60 ms of compiled ticks
@@ -135,3 +136,71 @@ def law_arguments(law: LawPack) -> tuple:
     fields = (law.arm, law.design, law.cyl, law.built, law.gain, law.x, law.mem)
     return (law.kind, *(v if v is not None else p for v, p in zip(fields, _placeholders(),
                                                                   strict=True)), law.scalars)
+
+
+if HAVE_NUMBA:
+    import numba
+
+    @numba.njit(cache=CACHE_DIR is not None, nogil=True, parallel=True, error_model="numpy")
+    def step_observe_batch(step1, step2, models, datas, cyls, states, spools, lengths,
+                           velocities, ctrls, biases, acts, dt, n_steps, qpos, qvel, theta_q,
+                           theta_v, flex_q, flex_v, seg, proj, w, wd, moment, moment_k, root_k,
+                           root_c, clamped, out):
+        """One control tick of many MuJoCo plants in one parallel region (``prange``, no GIL):
+        plant ``b`` steps ``n_steps[b]`` physics steps with the spool it holds
+        (:func:`~mjflex.engine.run_steps`; clamped steps into ``clamped[b]``), then
+        :func:`~mjflex.mujoco_plant.observe_chain`'s 13 values go to ``out[b]``."""
+        for i in numba.prange(models.size):
+            b = np.int64(i)  # prange counts in uint64
+            a = acts[b][0]
+            clamped[b] = run_steps(step1, step2, models[b], datas[b], cyls[b], states[b],
+                                   spools[b], lengths[b], velocities[b], ctrls[b], biases[b],
+                                   acts[b], dt[b], n_steps[b])
+            values = observe_chain(qpos[b], qvel[b], theta_q[b], theta_v[b], flex_q[b],
+                                   flex_v[b], seg[b], proj[b], w[b], wd[b], states[b][0],
+                                   cyls[b][0], lengths[b], moment[b], a, moment_k[b],
+                                   root_k[b], root_c[b])
+            for j in range(13):
+                out[b, j] = values[j]
+else:  # pragma: no cover
+    step_observe_batch = None
+
+
+class ObservedBatch:
+    """Compiled MuJoCo plants (each after its reset) packed once for
+    :func:`step_observe_batch`: ``tick()`` steps them all one control tick and returns the
+    (B, 13) observation values and the clamped steps. Rebuild it when a plant changes or is
+    reset (its moment index moves): :meth:`key` says which plants in which state it packs."""
+
+    # loop_views' positions of what the batch reads per plant
+    _LISTS = {"cyls": 4, "states": 5, "spools": 6, "lengths": 7, "velocities": 8, "ctrls": 9,
+              "biases": 10, "acts": 11, "qpos": 14, "qvel": 15, "flex_q": 18, "flex_v": 19,
+              "seg": 20, "proj": 21, "w": 22, "wd": 23, "moment": 24}
+
+    def __init__(self, plants: list) -> None:
+        from numba import typed
+
+        views = [p.loop_views() for p in plants]
+        self.key = self.key_of(plants)
+        first = views[0]
+        self._fns = (first[0], first[1])
+        col = lambda j, dtype: np.array([v[j] for v in views], dtype=dtype)  # noqa: E731
+        self._models, self._datas = col(2, np.intp), col(3, np.intp)
+        lists = {name: typed.List([v[j] for v in views]) for name, j in self._LISTS.items()}
+        self._args = (
+            self._fns[0], self._fns[1], self._models, self._datas, lists["cyls"],
+            lists["states"], lists["spools"], lists["lengths"], lists["velocities"],
+            lists["ctrls"], lists["biases"], lists["acts"], col(12, float), col(13, np.int64),
+            lists["qpos"], lists["qvel"], col(16, np.int64), col(17, np.int64), lists["flex_q"],
+            lists["flex_v"], lists["seg"], lists["proj"], lists["w"], lists["wd"],
+            lists["moment"], col(25, np.int64), col(26, float), col(27, float))
+        self.clamped = np.zeros(len(plants), dtype=np.int64)
+        self.values = np.zeros((len(plants), 13))
+
+    @staticmethod
+    def key_of(plants: list) -> tuple:
+        return tuple((id(p), p._moment_k) for p in plants)
+
+    def tick(self) -> tuple[np.ndarray, np.ndarray]:
+        step_observe_batch(*self._args, self.clamped, self.values)
+        return self.values, self.clamped

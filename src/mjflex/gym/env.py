@@ -339,10 +339,14 @@ class FlexBoomEnv(gymnasium.Env):
             self._timed[self._k, 1] = self._payload
         self.plant.command(u * self._spool_max)
 
-    def _end(self, clamped: int) -> tuple[np.ndarray, float, bool, bool, dict | None]:
+    def _end(self, clamped: int, values: np.ndarray | None = None,
+             ) -> tuple[np.ndarray, float, bool, bool, dict | None]:
+        """Book the tick the plant has stepped (``values``: its observation values, when the
+        vector env computed them with the physics)."""
         plant, prev = self.plant, self._true
         try:
-            true = plant.finish_tick(clamped)
+            true = (plant.finish_tick(clamped) if values is None
+                    else plant.finish_observed(clamped, values))
         except SimulationError as exc:
             true, self._failure = prev, exc
         self._true = true

@@ -2,9 +2,10 @@
 
 ``FlexBoomVectorEnv(num_envs, config, **fields).step(actions)`` does what ``num_envs``
 :class:`~mjflex.gym.FlexBoomEnv` steps would, in three passes: every sub-env's events and spool
-command, then ONE :func:`mjflex.engine.step_batch` call that runs all their physics steps of the
-tick on all cores (compiled plants, no GIL), then every sub-env's ``finish_tick``, observation
-and reward. The rows equal those of ``gymnasium.vector.SyncVectorEnv`` over the same
+command, then ONE call that runs all their physics steps of the tick and their plants'
+observations on all cores (:class:`mjflex.tick_loop.ObservedBatch`: compiled plants, one
+parallel region, no GIL), then every sub-env's check, sensors and reward. The rows equal those
+of ``gymnasium.vector.SyncVectorEnv`` over the same
 :class:`~mjflex.gym.FlexBoomEnv` s with the same seeds (tested).
 
 Autoreset: ``autoreset_mode`` as gymnasium's vector API defines it, default
@@ -16,9 +17,11 @@ ignores its action and returns its reset observation with reward 0 and both flag
 sub-env i with s + i, and ``options`` go to every sub-env, as ``SyncVectorEnv`` does.
 
 ``parallel=False`` steps the plants one after another on the calling thread instead (each
-plant's compiled stepper; same rows): ``step_batch`` opens one parallel region per tick, and
-where the cores are shared with other work a region waiting for a descheduled worker thread
-costs milliseconds (``benchmarks/bench_gym.py``).
+plant's compiled stepper; same rows). The parallel region opens once per tick: numba's OpenMP
+workers sleep between ticks by default and waking them costs tens of µs a tick on this VM;
+``OMP_WAIT_POLICY=ACTIVE`` in the environment before the first step keeps them spinning (more
+throughput, a busy core while idle), and where the cores are shared with other work a region
+waiting for a descheduled worker costs milliseconds (``benchmarks/bench_gym.py``).
 """
 
 from __future__ import annotations
@@ -70,6 +73,7 @@ class FlexBoomVectorEnv(VectorEnv):
         self._truncations = np.zeros(num_envs, dtype=np.bool_)
         self._autoreset = np.zeros(num_envs, dtype=np.bool_)
         self._cache: dict = {}  # step_batch's packed batch, kept between ticks
+        self._batch: Any = None  # the ObservedBatch of the live plants, kept between ticks
 
     def reset(self, *, seed: int | list[int | None] | None = None,
               options: dict[str, Any] | None = None):
@@ -114,14 +118,11 @@ class FlexBoomVectorEnv(VectorEnv):
             self._rewards[i] = 0.0
             self._terminations[i] = self._truncations[i] = False
         if live:
-            steppers = [envs[i].plant.stepper for i in live]
-            steps = [envs[i]._n_steps for i in live]
-            clamped = (step_batch(steppers, steps, self._cache) if self.parallel else
-                       [s.steps(n, s.spool) for s, n in zip(steppers, steps, strict=True)])
-            for i, c in zip(live, clamped, strict=True):
+            clamped, values = self._tick(live)
+            for j, i in enumerate(live):
                 env = envs[i]
                 (self._obs[i], self._rewards[i], self._terminations[i], self._truncations[i],
-                 extra) = env._end(c)
+                 extra) = env._end(clamped[j], None if values is None else values[j])
                 times[i] = env._true.t
                 if extra is None:
                     continue
@@ -137,6 +138,25 @@ class FlexBoomVectorEnv(VectorEnv):
         self._autoreset = done if mode is not AutoresetMode.SAME_STEP else np.zeros_like(done)
         return (self._obs.copy(), self._rewards.copy(), self._terminations.copy(),
                 self._truncations.copy(), infos)
+
+    def _tick(self, live: list[int]) -> tuple[Any, np.ndarray | None]:
+        """The physics of one tick for the sub-envs ``live``: their clamped steps, and their
+        observation values where computed with the physics (compiled plants, ``parallel``:
+        one :class:`~mjflex.tick_loop.ObservedBatch` region), else None."""
+        plants = [self.envs[i].plant for i in live]
+        if self.parallel and len(plants) > 1 and all(p.compiled for p in plants):
+            from mjflex.tick_loop import ObservedBatch
+
+            key = ObservedBatch.key_of(plants)
+            batch = self._batch
+            if batch is None or batch.key != key:
+                batch = self._batch = ObservedBatch(plants)
+            values, clamped = batch.tick()
+            return clamped.tolist(), values
+        steppers = [p.stepper for p in plants]
+        steps = [self.envs[i]._n_steps for i in live]
+        return (step_batch(steppers, steps, self._cache) if self.parallel else
+                [s.steps(n, s.spool) for s, n in zip(steppers, steps, strict=True)]), None
 
     def _add_reset_info(self, infos: dict, info: dict, i: int, times: np.ndarray) -> dict:
         times[i] = info["t"]
