@@ -69,6 +69,13 @@ CASES = {
                                   PayloadChange(1.1, 0.0)))),
     "realistic preset": RunSpec(params=preset_params("realistic"), preset="realistic",
                                 duration=0.8),
+    # the crane controller: its plan, filters and valve model; a move replans in Python
+    "crane realistic": RunSpec(
+        controller="crane", params=preset_params("realistic"), preset="realistic",
+        duration=2.5, theta_final=DEG(50),
+        timeline=Timeline(moves=(Move(0.0, DEG(50)), Move(1.2, DEG(40))),
+                          events=(PayloadChange(0.5, 350.0), TipForce(0.9, -300.0, 600.0, 0.3)))),
+    "crane paper": RunSpec(controller="crane", duration=1.1),
 }
 
 

@@ -163,7 +163,9 @@ class _Run:
             self.law, self.views = law, views()
             self.python_ticks = sorted({*self.moves, *(k for k in self.actions
                                                       if k < self.n_ticks), self.n_ticks})
-            self.diag_block = np.full((self.n_ticks + 1, 4), np.nan)
+            from mjflex.tick_loop import DIAGNOSTICS_WIDTH
+
+            self.diag_block = np.full((self.n_ticks + 1, DIAGNOSTICS_WIDTH), np.nan)
         self.failure: str | None = None
         self.failure_kind: str | None = None
         self.k = 0

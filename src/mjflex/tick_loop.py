@@ -30,7 +30,8 @@ from mjflex._jit import CACHE_DIR, HAVE_NUMBA, jit
 from mjflex._records import pack
 from mjflex.analytic import ARM_DTYPE
 from mjflex.controllers.backstepping import HYBRID_DTYPE, hybrid_tick
-from mjflex.controllers.base import LAW_HYBRID, LawPack
+from mjflex.controllers.base import LAW_CRANE, LAW_HYBRID, LawPack
+from mjflex.controllers.crane import CRANE_DTYPE, crane_tick
 from mjflex.controllers.open_loop import open_loop_tick
 from mjflex.engine import run_steps
 from mjflex.hydraulics.stepper import CYLINDER_DTYPE
@@ -44,11 +45,17 @@ CHUNK_TICKS = 1000  # ticks per compiled call at most: an interrupt check betwee
 # thread that waits for the GIL there (5 ms at most) waits once per ~60 ms of compiled ticks
 
 
+DIAGNOSTICS_WIDTH = 5  # values a law reports per tick at most
+
+
 @jit
-def law_tick(kind, arm, design, cyl, built, gain, x, mem, scalars, theta, tip, p1, p2, q1, thd,
-             q1d, diag):
-    """The spool of the law ``kind`` (:data:`~mjflex.controllers.base.LAW_HYBRID`, else the
-    open-loop step) for what the sensors read; its diagnostics into ``diag``."""
+def law_tick(kind, arm, design, cyl, built, gain, x, mem, scalars, crane, table, t, theta, tip,
+             p1, p2, q1, thd, q1d, diag):
+    """The spool of the law ``kind`` (:data:`~mjflex.controllers.base.LAW_HYBRID`,
+    :data:`~mjflex.controllers.base.LAW_CRANE`, else the open-loop step) for what the sensors
+    read at time ``t``; its diagnostics into ``diag``."""
+    if kind == LAW_CRANE:
+        return crane_tick(crane, table, scalars, t, theta, tip, p1, p2, diag)
     if kind == LAW_HYBRID:
         spool, t_v, s, z, t_f = hybrid_tick(arm, design, cyl, built, gain, x, mem, scalars,
                                             theta, tip, p1, p2, q1, thd, q1d)
@@ -64,7 +71,7 @@ def run_ticks(step1, step2, model, data, cyl, state, spool, length, velocity, ct
               root_k, root_c,
               warning, bad, max_hinge, max_speed, y_lo, y_hi,
               xpos, site_xpos, bodies, pin, base,
-              kind, arm, design, lcyl, built, gain, x, mem, scalars,
+              kind, arm, design, lcyl, built, gain, x, mem, scalars, crane, table,
               sigma, step, noise,
               rows, ys, timed, diag, frame_t, frame_boom, frame_pin, frame_base, every,
               frame, t, target, payload, k0, k1):
@@ -78,7 +85,7 @@ def run_ticks(step1, step2, model, data, cyl, state, spool, length, velocity, ct
     frame count."""
     clamped = 0
     a = act[0]
-    law = (arm[0], design[0], lcyl[0], built[0])  # the packed records, unpacked once
+    law = (arm[0], design[0], lcyl[0], built[0], crane[0])  # the packed records, unpacked
     k = k0
     while True:
         (theta, thd, q1, q1d, tip, p1, p2, y, torque, _, root, _, _) = observe_chain(
@@ -86,8 +93,8 @@ def run_ticks(step1, step2, model, data, cyl, state, spool, length, velocity, ct
             length, moment, a, moment_k, root_k, root_c)
         m_theta, m_tip, m_p1, m_p2 = read_sensors(sigma, step, noise[k - k0], theta, tip, p1,
                                                   p2)
-        u = law_tick(kind, law[0], law[1], law[2], law[3], gain, x, mem, scalars, m_theta,
-                     m_tip, m_p1, m_p2, q1, thd, q1d, diag[k])
+        u = law_tick(kind, law[0], law[1], law[2], law[3], gain, x, mem, scalars, law[4], table,
+                     t, m_theta, m_tip, m_p1, m_p2, q1, thd, q1d, diag[k])
         timed[k, 0], timed[k, 1], timed[k, 2] = target, payload, root
         r = rows[k]
         r[0], r[1], r[2], r[3], r[4], r[5] = t, theta, thd, q1, q1d, tip
@@ -124,18 +131,21 @@ _PLACEHOLDERS = None
 def _placeholders() -> tuple:
     global _PLACEHOLDERS
     if _PLACEHOLDERS is None:
-        _PLACEHOLDERS = tuple(pack(dt, {n: 0.0 for n in dt.names})
-                              for dt in (ARM_DTYPE, HYBRID_DTYPE, CYLINDER_DTYPE, CYLINDER_DTYPE)
-                              ) + (np.zeros((4, 2)), np.zeros(4), np.zeros(2))
+        records = [pack(dt, {n: 0.0 for n in dt.names})
+                   for dt in (ARM_DTYPE, HYBRID_DTYPE, CYLINDER_DTYPE, CYLINDER_DTYPE)]
+        _PLACEHOLDERS = (*records, np.zeros((4, 2)), np.zeros(4), np.zeros(2),
+                         pack(CRANE_DTYPE, {n: 0.0 for n in CRANE_DTYPE.names}),
+                         np.zeros((4, 2)))
     return _PLACEHOLDERS
 
 
 def law_arguments(law: LawPack) -> tuple:
     """``law``'s part of :func:`run_ticks`' arguments (kind, records, observer arrays,
     scalars), with placeholders of the same types for what the law does not use."""
-    fields = (law.arm, law.design, law.cyl, law.built, law.gain, law.x, law.mem)
-    return (law.kind, *(v if v is not None else p for v, p in zip(fields, _placeholders(),
-                                                                  strict=True)), law.scalars)
+    fields = (law.arm, law.design, law.cyl, law.built, law.gain, law.x, law.mem, law.crane,
+              law.table)
+    args = [v if v is not None else p for v, p in zip(fields, _placeholders(), strict=True)]
+    return (law.kind, *args[:7], law.scalars, *args[7:])
 
 
 if HAVE_NUMBA:

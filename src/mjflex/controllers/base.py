@@ -20,10 +20,11 @@ import numpy as np
 from mjflex.interface import Observation
 from mjflex.params import Params
 
-__all__ = ["Controller", "Setup", "LawPack", "LAW_OPEN_LOOP", "LAW_HYBRID"]
+__all__ = ["Controller", "Setup", "LawPack", "LAW_OPEN_LOOP", "LAW_HYBRID", "LAW_CRANE"]
 
 LAW_OPEN_LOOP = 0  # mjflex.controllers.open_loop.open_loop_tick
 LAW_HYBRID = 1  # mjflex.controllers.backstepping.hybrid_tick
+LAW_CRANE = 2  # mjflex.controllers.crane.crane_tick
 
 
 class LawPack(NamedTuple):
@@ -36,6 +37,7 @@ class LawPack(NamedTuple):
     - ``arm``, ``design``, ``cyl``, ``built``: packed records (the nominal arm, the law's design,
       the nominal cylinder, the cylinder as built);
     - ``gain`` (4, 2), ``x`` (4,), ``mem``: observer gain, estimate and memory;
+    - ``crane``, ``table``: the crane controller's record and its move plan's samples (rows);
     - ``scalars``: the law's numbers and memory (each law documents its layout);
     - ``diagnostics``: the names of the values the law reports each tick, in order.
     """
@@ -50,6 +52,8 @@ class LawPack(NamedTuple):
     gain: np.ndarray | None = None
     x: np.ndarray | None = None
     mem: np.ndarray | None = None
+    crane: np.ndarray | None = None
+    table: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

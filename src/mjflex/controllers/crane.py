@@ -53,16 +53,19 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from mjflex._jit import jit
+from mjflex._records import pack
 from mjflex.beam import exact_frequency
-from mjflex.controllers.base import Setup
+from mjflex.controllers.base import LAW_CRANE, LawPack, Setup
 from mjflex.controllers.config import ControllerConfig, configure
-from mjflex.hydraulics.geometry import CylinderGeometry
+from mjflex.hydraulics.geometry import CylinderGeometry, cylinder_length_derivatives
 from mjflex.hydraulics.relief import counterbalance_factor
 from mjflex.hydraulics.sizing import luff_velocity
 from mjflex.interface import Observation
 from mjflex.params import Params
 
-__all__ = ["CraneConfig", "CraneController", "MovePlan", "plan_move", "spool_for_velocity"]
+__all__ = ["CraneConfig", "CraneController", "MovePlan", "plan_move", "spool_for_velocity",
+           "CRANE_DTYPE", "CRANE_STATE", "CRANE_DIAGNOSTICS", "crane_filter", "crane_law"]
 
 
 @dataclass(frozen=True)
@@ -159,21 +162,161 @@ def spool_for_velocity(velocity: float, force: float, p1: float, p2: float, hyd:
     it enters as the velocity v_L = L (A_bore + A_rod)/(A_bore² + A_rod²) that passes both
     chambers' leak flows best in the least-squares sense, so the map stays continuous through
     the valve's null (at rest it is the leakage-balanced null). A load the supply cannot move
-    that way gives the full opening toward it.
+    that way gives the full opening toward it. ``hyd``: the hydraulic parameters.
     """
-    a1, a2 = hyd.area_bore, hyd.area_rod
-    k, ps, pr = hyd.flow_gain, hyd.supply_pressure, hyd.tank_pressure
-    v = velocity + hyd.leakage * (p1 - p2) * (a1 + a2) / (a1 * a1 + a2 * a2)
+    return _spool_for_velocity(velocity, force, p1, p2, hyd.area_bore, hyd.area_rod,
+                               hyd.flow_gain, hyd.supply_pressure, hyd.tank_pressure,
+                               hyd.leakage, hyd.spool_max, cb_opening)
+
+
+@jit
+def _spool_for_velocity(velocity, force, p1, p2, a1, a2, k, ps, pr, leakage, spool_max,
+                        cb_opening):
+    """:func:`spool_for_velocity` on numbers (the compiled law's form)."""
+    v = velocity + leakage * (p1 - p2) * (a1 + a2) / (a1 * a1 + a2 * a2)
     if v >= 0.0:
         head = a1 * ps - a2 * pr - force
         if head <= 0.0:
-            return hyd.spool_max
+            return spool_max
         return v / (k * math.sqrt(head / (a1**3 + a2**3)))
     c = max(cb_opening, 1e-3)
     head = force + a2 * ps - a1 * pr
     if head <= 0.0:
-        return -hyd.spool_max
+        return -spool_max
     return v / (k * math.sqrt(head / (a1**3 / (c * c) + a2**3)))
+
+
+# The controller's constants as the compiled law reads them (CraneController.record), SI units.
+CRANE_DTYPE = np.dtype([
+    ("dt", "f8"),              # s, control period
+    ("alpha", "f8"),           # -, α of the α-β filter on θ
+    ("beta", "f8"),            # -, β of the α-β filter on θ
+    ("k_cmd", "f8"),           # -, command filter's factor per tick (1: none)
+    ("k_p", "f8"),             # -, pressure filter's factor per tick
+    ("k_load", "f8"),          # -, load force's slow-part filter factor per tick
+    ("lam", "f8"),             # 1/s
+    ("lam_i", "f8"),           # 1/s²
+    ("tip_gain", "f8"),        # 1/s
+    ("damping", "f8"),         # -, active damping (0: no dashpot)
+    ("inertia_ff", "f8"),      # 1: the dashpot ignores the planned acceleration's force
+    ("deadband_comp", "f8"),   # 1: jump the spool's overlap
+    ("deadband_ramp", "f8"),   # -, of the overlap
+    ("area_bore", "f8"),       # m²
+    ("area_rod", "f8"),        # m²
+    ("flow_gain", "f8"),       # m²/(s·√Pa)
+    ("supply_pressure", "f8"), # Pa
+    ("tank_pressure", "f8"),   # Pa
+    ("leakage", "f8"),         # m³/(s·Pa)
+    ("spool_max", "f8"),       # m
+    ("deadband", "f8"),        # m, the valve's overlap
+    ("counterbalance", "f8"),  # 1: a counterbalance valve on the bore side
+    ("cb_pressure", "f8"),     # Pa
+    ("cb_pilot_ratio", "f8"),  # -
+    ("cb_band", "f8"),         # Pa
+    ("l0", "f8"),              # m, cylinder base to pivot (Eq. 8)
+    ("l1", "f8"),              # m, pivot to pin (Eq. 8)
+    ("geometry_alpha", "f8"),  # rad, mounting angle (Eq. 8)
+    ("length", "f8"),          # m, boom length
+])
+
+# The controller's memory (CraneController.state, updated in place by the compiled law)
+CRANE_STATE = ("theta", "theta_dot", "p1", "p2", "integral", "command", "force_slow",
+               "tip_slow", "dashpot", "inertia", "plan_t0", "plan_theta0", "plan_theta1")
+(_THETA, _THETA_DOT, _P1, _P2, _INTEGRAL, _COMMAND, _FORCE_SLOW, _TIP_SLOW, _DASHPOT, _INERTIA,
+ _PLAN_T0, _PLAN_THETA0, _PLAN_THETA1) = range(len(CRANE_STATE))
+CRANE_DIAGNOSTICS = ("theta_ref", "theta_ref_dot", "velocity_cmd", "load_force",
+                     "counterbalance")
+
+
+@jit
+def plan_at(plan, t0, theta0, theta1, t):
+    """(θ_r, θ̇_r, θ̈_r) of a :class:`MovePlan` at time ``t`` [s]; ``plan`` holds its samples
+    as rows (t after t0, θ, θ̇, θ̈ of each interval)."""
+    times = plan[0]
+    tau = t - t0
+    if tau <= 0.0:
+        return theta0, 0.0, 0.0
+    if tau >= times[-1]:
+        return theta1, 0.0, 0.0
+    k = min(int(np.searchsorted(times, tau, side="right")) - 1, times.size - 2)
+    return (np.interp(tau, times, plan[1]), np.interp(tau, times, plan[2]), plan[3, k])
+
+
+@jit
+def crane_filter(c, st, theta_meas, p1_meas, p2_meas):
+    """The measurement filters of one tick (in place on ``st``, :data:`CRANE_STATE`): the α-β
+    filter on θ, the first-order filter on the pressures."""
+    dt = c["dt"]
+    pred = st[_THETA] + dt * st[_THETA_DOT]
+    r = theta_meas - pred
+    st[_THETA] = pred + c["alpha"] * r
+    st[_THETA_DOT] += c["beta"] * r / dt
+    st[_P1] += c["k_p"] * (p1_meas - st[_P1])
+    st[_P2] += c["k_p"] * (p2_meas - st[_P2])
+
+
+@jit
+def crane_law(c, plan, st, t, tip_meas, diag):
+    """The spool command of one tick after :func:`crane_filter` (module docstring, steps 1-4);
+    the diagnostics :data:`CRANE_DIAGNOSTICS` into ``diag``."""
+    theta, p1, p2 = st[_THETA], st[_P1], st[_P2]
+    theta_r, theta_r_dot, theta_r_acc = plan_at(plan, st[_PLAN_T0], st[_PLAN_THETA0],
+                                                st[_PLAN_THETA1], t)
+    # step 1: the arm's surface -> virtual piston velocity, and the active damping: the
+    # piston yields to the fast part of the load force like a dashpot B (the oil column
+    # and the boom's mode are otherwise damped by leakage alone, ζ < 1 %, which bounds a
+    # position loop's gain at 2 ζ ω, textbook for valve-controlled cylinders)
+    e = theta - theta_r
+    y_t = cylinder_length_derivatives(theta, c["l0"], c["l1"], c["geometry_alpha"], 0.0)[1]
+    force = p1 * c["area_bore"] - p2 * c["area_rod"]
+    # the planned acceleration's force is no disturbance: the dashpot leaves it alone
+    force_dyn = force - (st[_INERTIA] * theta_r_acc / y_t if c["inertia_ff"] != 0.0 else 0.0)
+    st[_FORCE_SLOW] += c["k_load"] * (force_dyn - st[_FORCE_SLOW])
+    dashpot = (force_dyn - st[_FORCE_SLOW]) / st[_DASHPOT] if c["damping"] > 0.0 else 0.0
+    st[_TIP_SLOW] += c["k_load"] * (tip_meas - st[_TIP_SLOW])
+    tip_fast = (tip_meas - st[_TIP_SLOW]) / c["length"]
+    velocity = (y_t * (theta_r_dot - c["lam"] * e - c["lam_i"] * st[_INTEGRAL]
+                       + c["tip_gain"] * tip_fast)
+                - dashpot)
+    # step 2: the spool that delivers it against the measured load
+    cb = 1.0
+    if c["counterbalance"] != 0.0:
+        cb = counterbalance_factor(p1, p2, c["cb_pressure"], c["cb_pilot_ratio"], c["cb_band"],
+                                   c["tank_pressure"])
+    spool_max = c["spool_max"]
+    x = _spool_for_velocity(velocity, force, p1, p2, c["area_bore"], c["area_rod"],
+                            c["flow_gain"], c["supply_pressure"], c["tank_pressure"],
+                            c["leakage"], spool_max, cb)
+    # the valve: jump the overlap, stay within the travel
+    d = c["deadband"]
+    if d > 0.0 and c["deadband_comp"] != 0.0:
+        edge = c["deadband_ramp"] * d
+        x = (math.copysign(abs(x) + d, x) if abs(x) >= edge
+             else x * (1.0 + d / edge))
+    saturated = abs(x) >= spool_max
+    x = max(-spool_max, min(spool_max, x))
+    if not saturated:  # anti-windup: the integral holds while the valve is at its stop
+        st[_INTEGRAL] += e * c["dt"]
+    st[_COMMAND] += c["k_cmd"] * (x - st[_COMMAND])
+    diag[0], diag[1], diag[2], diag[3], diag[4] = theta_r, theta_r_dot, velocity, force, cb
+    return st[_COMMAND]
+
+
+@jit
+def crane_tick(c, plan, st, t, theta_meas, tip_meas, p1_meas, p2_meas, diag):
+    """One tick of :class:`CraneController` (no new move this tick)."""
+    crane_filter(c, st, theta_meas, p1_meas, p2_meas)
+    return crane_law(c, plan, st, t, tip_meas, diag)
+
+
+@jit
+def _filter_entry(c, st, theta_meas, p1_meas, p2_meas):
+    crane_filter(c[0], st, theta_meas, p1_meas, p2_meas)
+
+
+@jit
+def _law_entry(c, plan, st, t, tip_meas, diag):
+    return crane_law(c[0], plan, st, t, tip_meas, diag)
 
 
 class CraneController:
@@ -196,8 +339,8 @@ class CraneController:
     def reset(self, setup: Setup) -> None:
         p = setup.params
         self.params: Params = p
-        self.hyd = p.hydraulics
-        self.geometry = CylinderGeometry.from_params(p.boom, p.hydraulics)
+        self.hyd = h = p.hydraulics
+        self.geometry = g = CylinderGeometry.from_params(p.boom, p.hydraulics)
         dt = 1.0 / p.sim.control_rate
         self.dt = dt
         cfg = self.config
@@ -206,23 +349,48 @@ class CraneController:
         theta = sum(m.theta for m in samples) / n
         p1 = sum(m.p1 for m in samples) / n
         p2 = sum(m.p2 for m in samples) / n
-        self._theta, self._theta_dot = theta, 0.0
-        self._p1, self._p2 = p1, p2
         # α-β filter gains from its bandwidth (critically damped constant-velocity tracker)
         w = 2.0 * math.pi * cfg.theta_filter_hz * dt
-        self._alpha, self._beta = 2.0 * w - w * w / 2.0, w * w
-        self._k_cmd = (1.0 - math.exp(-2.0 * math.pi * cfg.command_filter_hz * dt)
-                       if cfg.command_filter_hz > 0.0 else 1.0)
-        self._k_p = 1.0 - math.exp(-2.0 * math.pi * cfg.pressure_filter_hz * dt)
-        self._integral = 0.0
-        self._command = setup.hold_spool
-        self._force_slow = self._force(p1, p2)
-        self._tip_slow = sum(m.tip_deflection for m in samples) / n
-        self._k_load = 1.0 - math.exp(-2.0 * math.pi * cfg.load_filter_hz * dt)
-        self._dashpot = self._dashpot_coefficient(theta, p1, p2)
-        self._t = -dt
-        self._plan = self._make_plan(0.0, theta, setup.theta_final, p1, p2)
+        self.record = pack(CRANE_DTYPE, {
+            "dt": dt, "alpha": 2.0 * w - w * w / 2.0, "beta": w * w,
+            "k_cmd": (1.0 - math.exp(-2.0 * math.pi * cfg.command_filter_hz * dt)
+                      if cfg.command_filter_hz > 0.0 else 1.0),
+            "k_p": 1.0 - math.exp(-2.0 * math.pi * cfg.pressure_filter_hz * dt),
+            "k_load": 1.0 - math.exp(-2.0 * math.pi * cfg.load_filter_hz * dt),
+            "lam": cfg.lam, "lam_i": cfg.lam_i, "tip_gain": cfg.tip_gain,
+            "damping": cfg.damping, "inertia_ff": float(cfg.inertia_feedforward),
+            "deadband_comp": float(cfg.deadband_compensation),
+            "deadband_ramp": cfg.deadband_ramp, "area_bore": h.area_bore,
+            "area_rod": h.area_rod, "flow_gain": h.flow_gain,
+            "supply_pressure": h.supply_pressure, "tank_pressure": h.tank_pressure,
+            "leakage": h.leakage, "spool_max": h.spool_max, "deadband": h.valve_deadband,
+            "counterbalance": float(bool(h.counterbalance)),
+            "cb_pressure": h.counterbalance_pressure,
+            "cb_pilot_ratio": h.counterbalance_pilot_ratio, "cb_band": h.counterbalance_band,
+            "l0": g.l0, "l1": g.l1, "geometry_alpha": g.alpha, "length": p.boom.length})
+        st = self.state = np.zeros(len(CRANE_STATE))
+        st[_THETA], st[_P1], st[_P2] = theta, p1, p2
+        st[_COMMAND] = setup.hold_spool
+        st[_FORCE_SLOW] = self._force(p1, p2)
+        st[_TIP_SLOW] = sum(m.tip_deflection for m in samples) / n
+        st[_DASHPOT] = self._dashpot_coefficient(theta, p1, p2)
+        self._diag = np.zeros(len(CRANE_DIAGNOSTICS))
+        self._set_plan(self._make_plan(0.0, theta, setup.theta_final, p1, p2))
         self._pending = None
+
+    def _set_plan(self, plan: MovePlan) -> None:
+        self._plan = plan
+        st = self.state
+        st[_PLAN_T0], st[_PLAN_THETA0], st[_PLAN_THETA1] = plan.t0, plan.theta0, plan.theta1
+        rows = np.zeros((4, plan.t.size))
+        rows[0], rows[1], rows[2], rows[3, :-1] = plan.t, plan.theta, plan.rate, plan.accel
+        self._table = rows
+        self._pack = LawPack(LAW_CRANE, st, CRANE_DIAGNOSTICS, crane=self.record, table=rows)
+
+    def compiled_law(self) -> LawPack:
+        """The law as the compiled tick loop runs it (:func:`crane_tick`: the record, the
+        plan's samples as rows, the memory :data:`CRANE_STATE`)."""
+        return self._pack
 
     def _payload_estimate(self, theta: float, p1: float, p2: float) -> float:
         """Payload [kg] from the measured holding torque, rigid boom (for planning only)."""
@@ -246,7 +414,7 @@ class CraneController:
         v2 = h.area_rod * (g.y_max - y) + h.dead_volume
         k_h = h.beta_e * (h.area_bore**2 / v1 + h.area_rod**2 / v2)
         inertia = b.mass * b.length**2 / 3 + payload * b.length**2
-        self._inertia = inertia
+        self.state[_INERTIA] = inertia
         return max(self.config.damping, 1e-12) * math.sqrt(k_h * inertia / (y_t * y_t))
 
     def _make_plan(self, t0: float, theta: float, target: float, p1: float,
@@ -288,61 +456,17 @@ class CraneController:
         return p1 * self.hyd.area_bore - p2 * self.hyd.area_rod
 
     def __call__(self, obs: Observation) -> float:
-        cfg, h, dt = self.config, self.hyd, self.dt
-        t = obs.t
-        # measurements: α-β filter on θ, first-order filter on the pressures
-        pred = self._theta + dt * self._theta_dot
-        r = obs.theta - pred
-        self._theta = pred + self._alpha * r
-        self._theta_dot += self._beta * r / dt
-        self._p1 += self._k_p * (obs.p1 - self._p1)
-        self._p2 += self._k_p * (obs.p2 - self._p2)
-        theta, p1, p2 = self._theta, self._p1, self._p2
-        if self._pending is not None:
-            self._plan = self._make_plan(t, theta, self._pending, p1, p2)
-            self._dashpot = self._dashpot_coefficient(theta, p1, p2)
+        st, diag = self.state, self._diag
+        _filter_entry(self.record, st, float(obs.theta), float(obs.p1), float(obs.p2))
+        if self._pending is not None:  # a new move, planned from the filtered state
+            theta, p1, p2 = float(st[_THETA]), float(st[_P1]), float(st[_P2])
+            self._set_plan(self._make_plan(obs.t, theta, self._pending, p1, p2))
+            st[_DASHPOT] = self._dashpot_coefficient(theta, p1, p2)
             self._pending = None
-        theta_r, theta_r_dot, theta_r_acc = self._plan.at(t)
-        # step 1: the arm's surface -> virtual piston velocity, and the active damping: the
-        # piston yields to the fast part of the load force like a dashpot B (the oil column
-        # and the boom's mode are otherwise damped by leakage alone, ζ < 1 %, which bounds a
-        # position loop's gain at 2 ζ ω, textbook for valve-controlled cylinders)
-        e = theta - theta_r
-        y_t = self.geometry.derivatives(theta)[1]
-        force = self._force(p1, p2)
-        # the planned acceleration's force is no disturbance: the dashpot leaves it alone
-        force_dyn = force - (self._inertia * theta_r_acc / y_t if cfg.inertia_feedforward
-                             else 0.0)
-        self._force_slow += self._k_load * (force_dyn - self._force_slow)
-        dashpot = (force_dyn - self._force_slow) / self._dashpot if cfg.damping > 0.0 else 0.0
-        self._tip_slow += self._k_load * (obs.tip_deflection - self._tip_slow)
-        tip_fast = (obs.tip_deflection - self._tip_slow) / self.params.boom.length
-        velocity = (y_t * (theta_r_dot - cfg.lam * e - cfg.lam_i * self._integral
-                           + cfg.tip_gain * tip_fast)
-                    - dashpot)
-        # step 2: the spool that delivers it against the measured load
-        cb = 1.0
-        if h.counterbalance:
-            cb = counterbalance_factor(p1, p2, h.counterbalance_pressure,
-                                       h.counterbalance_pilot_ratio, h.counterbalance_band,
-                                       h.tank_pressure)
-        x = spool_for_velocity(velocity, force, p1, p2, h, cb)
-        # the valve: jump the overlap, stay within the travel
-        d = h.valve_deadband
-        if d > 0.0 and cfg.deadband_compensation:
-            edge = cfg.deadband_ramp * d
-            x = (math.copysign(abs(x) + d, x) if abs(x) >= edge
-                 else x * (1.0 + d / edge))
-        saturated = abs(x) >= h.spool_max
-        x = max(-h.spool_max, min(h.spool_max, x))
-        if not saturated:  # anti-windup: the integral holds while the valve is at its stop
-            self._integral += e * dt
-        self._command += self._k_cmd * (x - self._command)
-        self._t = t
-        self.diagnostics = {"theta_ref": theta_r, "theta_ref_dot": theta_r_dot,
-                            "velocity_cmd": velocity, "load_force": force,
-                            "counterbalance": cb}
-        return self._command
+        command = _law_entry(self.record, self._table, st, float(obs.t),
+                             float(obs.tip_deflection), diag)
+        self.diagnostics = dict(zip(CRANE_DIAGNOSTICS, diag.tolist(), strict=True))
+        return float(command)
 
     def gains(self) -> dict[str, Any]:
         out: dict[str, Any] = dict(self.config.options())
