@@ -822,8 +822,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 def _build_bench(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", choices=CONTROLLERS, default="backstepping",
-                   help="backstepping and open-loop run in the compiled tick loop, "
-                        "sliding-mode and crane their Python tick")
+                   help="backstepping, crane and open-loop run in the compiled tick loop, "
+                        "sliding-mode its Python tick")
     p.add_argument("--duration", type=_finite_float, default=5.0, metavar="S")
     p.add_argument("--repeats", type=_positive_int, default=3, metavar="N")
     p.add_argument("--reference", action="store_true",
