@@ -2,8 +2,9 @@
 process, a local process pool or a Dask cluster, results in input order.
 
 The default engine (``local``) runs the points on threads in this process: the compiled tick loop
-of :mod:`mjflex.engine` releases the GIL and no plant shares state with another, so one process
-uses every core without paying each worker's imports. Without the compiled engine it falls back to
+(:mod:`mjflex.tick_loop`) releases the GIL and no plant shares state with another, so one process
+uses every core without paying each worker's imports (points whose controller has no compiled law
+run in lockstep batches instead, their physics on all cores). Without the compiled engine it falls back to
 a process pool (``process``, also the choice for points that spend most of their time in Python).
 A Dask worker runs its points on its threads the same way.
 
@@ -179,8 +180,9 @@ def run_many(specs: Iterable[RunSpec], workers: int = 1,
     """``fn`` over ``specs``, results in input order.
 
     ``engine="local"``: in this process where the compiled engine runs: the points in
-    lockstep batches (:func:`~mjflex.simulate.run_batch`), their physics on ``workers``
-    cores, or a custom ``fn`` on ``workers`` threads; else ``workers`` processes. 1 worker runs
+    batches (:func:`~mjflex.simulate.run_batch`: on ``workers`` threads, or in lockstep with
+    their physics on ``workers`` cores), or a custom ``fn`` on ``workers`` threads; else
+    ``workers`` processes. 1 worker runs
     the points one after another in this thread. ``"process"``: ``workers`` processes.
     ``"dask"``: a ``dask.distributed`` cluster, a new ``LocalCluster`` of ``workers``
     single-threaded processes on 127.0.0.1, or the existing scheduler at ``scheduler`` (a
