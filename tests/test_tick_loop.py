@@ -125,3 +125,57 @@ def test_noise_block_and_give_back_are_the_scalar_draws():
             for row in block[:2]]
     read += [blocks(obs) for _ in range(5)]
     assert read == scalar
+
+
+def test_a_bad_spec_in_a_threaded_batch_is_reported_in_its_place():
+    from mjflex.simulate import run_batch
+
+    out = run_batch([RunSpec(duration=0.05), RunSpec(duration=0.05, options={"bogus": 1.0}),
+                     RunSpec(duration=0.05)])
+    assert not isinstance(out[0], str) and not isinstance(out[2], str)
+    assert isinstance(out[1], str) and "bogus" in out[1]
+
+
+def test_threads_stop_at_once_when_one_call_raises():
+    import threading
+
+    from mjflex.rollout import run_on_threads
+
+    saw_stop = []
+
+    def work(item, stop: threading.Event):
+        if item == 0:
+            raise RuntimeError("first call fails")
+        saw_stop.append(stop.wait(timeout=30.0))  # a batch that did not stop would wait 30 s
+
+    with pytest.raises(RuntimeError, match="first call fails"):
+        run_on_threads(work, [0, 1, 2, 3], 2)
+    # the call already running saw the stop; the queued ones were dropped
+    for _ in range(300):
+        if saw_stop:
+            break
+        threading.Event().wait(0.01)
+    assert saw_stop and all(saw_stop) and len(saw_stop) <= 2
+
+
+def test_a_set_stop_abandons_the_run():
+    import threading
+
+    from mjflex.rollout import RunCancelled
+
+    stop = threading.Event()
+    stop.set()
+    with pytest.raises(RunCancelled):
+        rollout_many([_task(RunSpec(duration=0.5))], stop=stop)
+
+
+def test_a_new_target_does_not_rewrite_the_old_observer_design():
+    spec = RunSpec(duration=0.05)
+    task = _task(spec)
+    rollout_many([task])
+    ctrl = task.controller
+    design = ctrl.observer.design
+    before = design.gain.copy()
+    ctrl.set_target(DEG(45))
+    np.testing.assert_array_equal(design.gain, before)
+    np.testing.assert_array_equal(ctrl.observer.gain, ctrl.observer.design.gain)

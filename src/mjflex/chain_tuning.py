@@ -420,6 +420,7 @@ _STORED_FITS: dict[tuple[int, float, float, float, float], tuple[tuple[float, ..
                                      0.06719075586891776),
 }
 _CACHE_SIZE = 64
+_cache_lock = threading.Lock()
 _cache: dict[tuple[int, float, float, float, float], HingeDistribution] = {}
 
 
@@ -464,41 +465,49 @@ def hinge_distribution(boom: BoomParams) -> HingeDistribution:
     hit = _cache.get(key)
     if hit is None:
         hit = _new_distribution(dataclasses.replace(boom, payload=0.0), key)
-        if len(_cache) >= _CACHE_SIZE:
-            _cache.pop(next(iter(_cache)))
-        _cache[key] = hit
+        with _cache_lock:  # plants are built on threads (sweeps)
+            if len(_cache) >= _CACHE_SIZE:
+                _cache.pop(next(iter(_cache)), None)
+            _cache[key] = hit
     return hit
 
 
-def _fits_path():
-    """Where fits computed here are kept between processes: beside the compiled code, in the
-    folder keyed on mjflex's sources and versions (:func:`mjflex._jit.cache_key`), so a change
-    of the fit's code never reuses an old one; None where nothing can be cached."""
+def _fit_path(key: tuple):
+    """Where a fit computed here is kept between processes: one file per boom, beside the
+    compiled code, in the folder keyed on mjflex's sources and versions
+    (:func:`mjflex._jit.cache_key`), so a change of the fit's code never reuses an old one; None
+    where nothing can be cached."""
+    import hashlib
+
     from mjflex._jit import CACHE_DIR
 
-    return None if CACHE_DIR is None else CACHE_DIR / "hinge_fits.json"
+    if CACHE_DIR is None:
+        return None
+    return CACHE_DIR / f"hinge-fit-{hashlib.sha256(repr(key).encode()).hexdigest()[:16]}.json"
 
 
-def _disk_fits() -> dict:
-    path = _fits_path()
-    if path is None:
-        return {}
+def _disk_fit(key: tuple) -> tuple | None:
+    path = _fit_path(key)
     try:
-        return json.loads(path.read_text())
+        stored = json.loads(path.read_text()) if path is not None else None
     except (OSError, ValueError):  # none yet, or unreadable: fit again
-        return {}
+        return None
+    if not (isinstance(stored, dict) and stored.get("key") == repr(key)):
+        return None
+    return stored["coefficients"], stored["worst"]
 
 
 def _store_fit(key: tuple, coefficients: np.ndarray, worst: float) -> None:
-    """Add a fit to the disk cache (atomically: a reader never sees half a file)."""
-    path = _fits_path()
+    """Keep a fit on disk (written whole to a temporary file, then renamed: a reader never sees
+    half of one)."""
+    path = _fit_path(key)
     if path is None:
         return
-    fits = _disk_fits()
-    fits[repr(key)] = ([float(c) for c in coefficients], float(worst))
+    text = json.dumps({"key": repr(key), "coefficients": [float(c) for c in coefficients],
+                       "worst": float(worst)})
     tmp = path.with_name(f"{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
     try:
-        tmp.write_text(json.dumps(fits))
+        tmp.write_text(text)
         os.replace(tmp, path)
     except OSError:  # a full or read-only disk: the fit is simply not kept
         tmp.unlink(missing_ok=True)
@@ -521,10 +530,10 @@ def _new_distribution(boom: BoomParams, key) -> HingeDistribution:
         return HingeDistribution("root correction", _frozen(root_correction(n)), None,
                                  f"N = {n} > {high}: the Euler-Maclaurin root correction alone "
                                  "(12/13, 8/7, 24/25 on hinges 1-3), no fit needed")
-    stored = _STORED_FITS.get(key) or _disk_fits().get(repr(key))
+    stored = _STORED_FITS.get(key) or _disk_fit(key)
     if stored is not None:
         coefficients, worst = np.array(stored[0]), stored[1]
-        how = "stored fit" if key in _STORED_FITS else "fitted for this boom (disk cache)"
+        how = "stored fit" if key in _STORED_FITS else "fitted for this boom"  # (or its copy)
     else:
         tuning = tune_hinge_scales(boom)
         coefficients, worst = tuning.coefficients, tuning.worst

@@ -21,6 +21,7 @@ from ẇ. The tip deflection is w at the tip.
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 
 import mujoco
@@ -60,9 +61,17 @@ _MUJOCO_WARNINGS: list[str] = []  # MuJoCo's warning texts, kept here instead of
 # holds nothing of any plant.
 
 
+_LATEST = threading.local()  # the newest warning raised on this thread (runs go on threads)
+
+
+def _sink(text: str) -> None:
+    _MUJOCO_WARNINGS.append(text)
+    _LATEST.text = text
+
+
 def _capture_mujoco_warnings() -> None:
     if mujoco.get_mju_user_warning() is None:
-        mujoco.set_mju_user_warning(_MUJOCO_WARNINGS.append)
+        mujoco.set_mju_user_warning(_sink)
 
 
 def mujoco_warnings() -> list[str]:
@@ -287,6 +296,7 @@ class MujocoPlant(HydraulicBook, SteppedPlant):
         check_in_stroke(self.geometry, theta0, "initial angle")
         m, d, ix = self.model, self.data, self.index
         m.body_mass[ix.payload] = self.params.boom.payload  # events of a previous run undone
+        _LATEST.text = None
         mujoco.mj_resetData(m, d)  # also clears xfrc_applied
         force = self.static_equilibrium(theta0)
         self.hydraulic_state[0], self.hold_spool = rest_state(self.cylinders[0], force)
@@ -325,7 +335,11 @@ class MujocoPlant(HydraulicBook, SteppedPlant):
         # warnings are named too).
         diverged = (not self._max_hinge <= _MAX_HINGE_ANGLE or not self._max_speed <= _MAX_SPEED
                     or self._warning.number > 0)
-        note = f" (MuJoCo: {_MUJOCO_WARNINGS[-1]})" if diverged and _MUJOCO_WARNINGS else ""
+        # this thread's newest warning since the reset (a run steps on its own thread), else
+        # the process's newest (lockstep batches step on numba's worker threads)
+        latest = getattr(_LATEST, "text", None) or (_MUJOCO_WARNINGS[-1] if _MUJOCO_WARNINGS
+                                                    else None)
+        note = f" (MuJoCo: {latest})" if diverged and latest else ""
         check_run(obs, self.geometry, diverged, note, self._end_stops)
 
     def loop_views(self) -> tuple:

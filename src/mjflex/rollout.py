@@ -11,6 +11,7 @@ from __future__ import annotations
 import bisect
 import math
 import os
+import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -25,11 +26,16 @@ from mjflex.interface import Observation, Plant, SimulationError, StrokeError
 from mjflex.sensors import SensorModel
 from mjflex.timeline import PayloadChange, Timeline, TipForce, single_move
 
-__all__ = ["Trajectory", "RolloutTask", "rollout", "rollout_many", "SIGNALS"]
+__all__ = ["Trajectory", "RolloutTask", "rollout", "rollout_many", "SIGNALS", "RunCancelled"]
 
 # Columns of the CSV contract, in order, then the extras.
 SIGNALS = ("t", "theta", "theta_dot", "q1", "q1_dot", "tip_deflection", "spool", "torque",
            "p1", "p2")
+
+
+class RunCancelled(BaseException):
+    """A run abandoned because its ``stop`` event was set (its batch stopped on an interrupt or
+    on another run's error): raised in the run's thread at its next chunk or tick."""
 
 
 @dataclass
@@ -230,13 +236,15 @@ class _Run:
             *self.views, *law_arguments(law), sensors.sigma, sensors.resolution, noise,
             self.rows, self.ys, self.timed, self.diag_block, self.frame_t, self.frame_boom,
             self.frame_pin, self.base, self.every, self.n_frames, float(plant.data.time),
-            self.target, self.payload, k, end)
+            float(self.target), float(self.payload), k, end)
         if last < end - 1:  # stopped at a tick the plant may fail: the unread draws go back
             sensors.give_back(noise[last + 1 - k:])
         for i, name in enumerate(law.diagnostics):
             if name not in self.diag:
                 self.diag[name] = np.full(self.n_ticks + 1, np.nan)
             self.diag[name][k:last + 1] = self.diag_block[k:last + 1, i]
+        self.task.controller.diagnostics = dict(zip(
+            law.diagnostics, self.diag_block[last, :len(law.diagnostics)].tolist(), strict=True))
         self.k = last
         self.finish(clamped, raise_on_failure)
 
@@ -297,10 +305,29 @@ def _threads() -> int:
         return os.cpu_count() or 1
 
 
+def run_on_threads(fn: Callable[[Any, threading.Event], Any], items: Sequence[Any],
+                   threads: int) -> list[Any]:
+    """``fn(item, stop)`` for every item on ``threads`` threads, results in input order. If
+    the caller is interrupted or one call raises, ``stop`` is set (the other calls abandon
+    their runs at their next chunk: :class:`RunCancelled`), the queued ones are dropped and the
+    exception propagates at once, without waiting for the rest."""
+    stop = threading.Event()
+    pool = ThreadPoolExecutor(threads)
+    try:
+        futures = [pool.submit(fn, item, stop) for item in items]
+        out = [f.result() for f in futures]
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)  # the queued ones first, then the rest
+        stop.set()
+        raise
+    pool.shutdown()
+    return out
+
+
 def rollout_many(tasks: Sequence[RolloutTask], *, raise_on_failure: bool = False,
                  frame_rate: float = 50.0,
                  on_tick: Callable[[Observation, float, dict[str, float]], None] | None = None,
-                 ) -> list[Trajectory]:
+                 stop: threading.Event | None = None) -> list[Trajectory]:
     """Run the closed loops of ``tasks``; trajectories in input order.
 
     Each control tick (``control_rate``), every live controller is called with what its
@@ -315,6 +342,7 @@ def rollout_many(tasks: Sequence[RolloutTask], *, raise_on_failure: bool = False
     ``on_tick(obs, spool, diagnostics)`` is called every tick of every run (live streaming,
     viewers). ``meta["frames"]`` keeps the boom's geometry at ``frame_rate`` (for the 3-D
     view): times ``t`` (F,), centre line ``boom`` (F, K, 3), cylinder ``pin`` (F, 3), ``base``.
+    ``stop``: when set (by another thread), the runs are abandoned (:class:`RunCancelled`).
     """
     from mjflex.engine import step_batch  # the MuJoCo side, only when a loop runs
 
@@ -322,9 +350,11 @@ def rollout_many(tasks: Sequence[RolloutTask], *, raise_on_failure: bool = False
         raise ValueError("rollout_many needs a distinct plant for every task")
     start = time.perf_counter()
 
-    def drive(run: _Run) -> _Run:
+    def drive(run: _Run, stop: threading.Event | None = stop) -> _Run:
         while not run.done:
             check_interrupt()
+            if stop is not None and stop.is_set():
+                raise RunCancelled
             run.advance(raise_on_failure)
         return run
 
@@ -332,9 +362,8 @@ def rollout_many(tasks: Sequence[RolloutTask], *, raise_on_failure: bool = False
     if threads > 1 and all(_compilable(t, on_tick) for t in tasks):
         # compiled loops release the GIL: a run per thread, set up there too (a run's Python
         # set-up overlaps the others' compiled ticks)
-        with ThreadPoolExecutor(threads) as pool:
-            runs = [f.result() for f in [pool.submit(lambda t: drive(_Run(t, frame_rate, None)),
-                                                     task) for task in tasks]]
+        runs = run_on_threads(lambda t, halt: drive(_Run(t, frame_rate, None), halt), tasks,
+                              threads)
         wall = time.perf_counter() - start
         return [run.trajectory(wall, len(runs)) for run in runs]
     runs = [_Run(task, frame_rate, on_tick) for task in tasks]

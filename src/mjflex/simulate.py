@@ -163,10 +163,11 @@ def _metrics(spec: RunSpec, traj: Trajectory) -> dict[str, Any]:
     return metrics
 
 
-def run(spec: RunSpec, on_tick: Any = None) -> RunResult:
+def run(spec: RunSpec, on_tick: Any = None, *, stop: Any = None) -> RunResult:
     """Validate ``spec``, run it, and compute the metrics (``on_tick(obs, spool, diagnostics)``
-    is called every control tick, e.g. for progress)."""
-    traj = rollout_many([_task(spec)], on_tick=on_tick)[0]
+    is called every control tick, e.g. for progress; ``stop``: a ``threading.Event`` that
+    abandons the run when set, :class:`~mjflex.rollout.RunCancelled`)."""
+    traj = rollout_many([_task(spec)], on_tick=on_tick, stop=stop)[0]
     return RunResult(spec, traj, _metrics(spec, traj))
 
 
@@ -175,13 +176,17 @@ def _threaded(spec: RunSpec) -> bool:
     plant on the compiled engine, a controller with a compiled law."""
     from mjflex.engine import available
 
-    return (spec.plant == "mujoco" and spec.compiled is not False and available()
-            and hasattr(make_controller(spec), "compiled_law"))
-
-
-def _guarded(spec: RunSpec) -> RunResult | str:
     try:
-        return run(spec)
+        controller = make_controller(spec)
+    except Exception:  # noqa: BLE001 - a bad spec: reported in its place by the other path
+        return False
+    return (spec.plant == "mujoco" and spec.compiled is not False and available()
+            and hasattr(controller, "compiled_law"))
+
+
+def _guarded(spec: RunSpec, stop: Any = None) -> RunResult | str:
+    try:
+        return run(spec, stop=stop)
     except Exception as exc:  # noqa: BLE001 - reported in its place
         return f"{type(exc).__name__}: {exc}"
 
@@ -192,14 +197,11 @@ def run_batch(specs: list[RunSpec]) -> list[RunResult | str]:
     loop, which releases the GIL, run whole (set-up, rollout, metrics) on numba's thread count
     of threads; the others in lockstep (:func:`~mjflex.rollout.rollout_many`: their physics
     steps together on all cores)."""
-    from mjflex.rollout import _threads
+    from mjflex.rollout import _threads, run_on_threads
 
     threads = min(len(specs), _threads())
     if threads > 1 and all(_threaded(s) for s in specs):
-        from concurrent.futures import ThreadPoolExecutor
-
-        with ThreadPoolExecutor(threads) as pool:
-            return list(pool.map(_guarded, specs))
+        return run_on_threads(_guarded, specs, threads)
     out: list[RunResult | str] = [""] * len(specs)
     tasks, where = [], []
     for i, spec in enumerate(specs):

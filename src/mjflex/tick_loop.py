@@ -15,9 +15,9 @@ last tick) and a compiled chunk take turns on one state.
 
 Which ticks Python keeps: a move's tick (the controller redesigns), an event's tick (the plant
 changes), the last tick, and every tick when an ``on_tick`` callback watches. A chunk is at most
-:data:`CHUNK_TICKS` long, so Ctrl-C is seen within a few ms. Compiled without the GIL: the
-rollouts of a sweep run on threads (:func:`mjflex.rollout.rollout_many`). The plain-Python
-rollout is the reference; both give the same trajectory to round-off (tested bit for bit).
+:data:`CHUNK_TICKS` long, so Ctrl-C is seen within ~0.1 s (60-80 ms a chunk here). Compiled
+without the GIL: the rollouts of a sweep run on threads (:func:`mjflex.rollout.rollout_many`).
+The Python tick is the reference; both give the same trajectory bit for bit (tested).
 """
 
 from __future__ import annotations
@@ -180,7 +180,8 @@ class ObservedBatch:
     """Compiled MuJoCo plants (each after its reset) packed once for
     :func:`step_observe_batch`: ``tick()`` steps them all one control tick and returns the
     (B, 13) observation values and the clamped steps. Rebuild it when a plant changes or is
-    reset (its moment index moves): :meth:`key` says which plants in which state it packs."""
+    reset (its moment index moves): :meth:`packs` says whether it packs these plants in this
+    state (it holds them, so their identity is never reused while it lives)."""
 
     # loop_views' positions of what the batch reads per plant
     _LISTS = {"cyls": 4, "states": 5, "spools": 6, "lengths": 7, "velocities": 8, "ctrls": 9,
@@ -191,7 +192,8 @@ class ObservedBatch:
         from numba import typed
 
         views = [p.loop_views() for p in plants]
-        self.key = self.key_of(plants)
+        self.plants = list(plants)
+        self._moments = [p._moment_k for p in plants]
         first = views[0]
         self._fns = (first[0], first[1])
         col = lambda j, dtype: np.array([v[j] for v in views], dtype=dtype)  # noqa: E731
@@ -207,9 +209,11 @@ class ObservedBatch:
         self.clamped = np.zeros(len(plants), dtype=np.int64)
         self.values = np.zeros((len(plants), 13))
 
-    @staticmethod
-    def key_of(plants: list) -> tuple:
-        return tuple((id(p), p._moment_k) for p in plants)
+    def packs(self, plants: list) -> bool:
+        """Whether this batch steps exactly ``plants``, in this order and reset state."""
+        return (len(plants) == len(self.plants)
+                and all(a is b for a, b in zip(plants, self.plants, strict=True))
+                and [p._moment_k for p in plants] == self._moments)
 
     def tick(self) -> tuple[np.ndarray, np.ndarray]:
         step_observe_batch(*self._args, self.clamped, self.values)

@@ -155,7 +155,7 @@ class ModalObserver:
         self.design = design
         self.x = np.array(x0, dtype=float)
         self.mem = np.zeros(len(OBSERVER_MEM))
-        self.gain = np.ascontiguousarray(design.gain, dtype=float)
+        self.gain = np.array(design.gain, dtype=float)  # its own: retune writes in place
 
     def retune(self, design: ObserverDesign) -> None:
         """Take a new gain (a new operating point) and keep the estimate."""

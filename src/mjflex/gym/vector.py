@@ -147,9 +147,8 @@ class FlexBoomVectorEnv(VectorEnv):
         if self.parallel and len(plants) > 1 and all(p.compiled for p in plants):
             from mjflex.tick_loop import ObservedBatch
 
-            key = ObservedBatch.key_of(plants)
             batch = self._batch
-            if batch is None or batch.key != key:
+            if batch is None or not batch.packs(plants):
                 batch = self._batch = ObservedBatch(plants)
             values, clamped = batch.tick()
             return clamped.tolist(), values
