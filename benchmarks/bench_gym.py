@@ -19,8 +19,9 @@ plus a small sine, so no episode ends inside a timing. A benchmark, not a test.
 
 The batch opens one parallel region per tick (numba ``prange``); with numba's default OpenMP
 layer the worker threads sleep between ticks and waking them costs tens of µs a tick here.
-``OMP_WAIT_POLICY=ACTIVE python benchmarks/bench_gym.py`` keeps them spinning; the first line
-printed says which setting ran.
+``OMP_WAIT_POLICY=ACTIVE python benchmarks/bench_gym.py`` keeps them spinning, but then the
+bare reference runs beside a spinning worker and the ratios mean nothing; the first line printed
+says which setting ran.
 """
 
 from __future__ import annotations
