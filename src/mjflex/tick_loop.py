@@ -22,6 +22,7 @@ The Python tick is the reference; both give the same trajectory bit for bit (tes
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -87,10 +88,10 @@ def run_ticks(step1, step2, model, data, cyl, state, spool, length, velocity, ct
     a = act[0]
     law = (arm[0], design[0], lcyl[0], built[0], crane[0])  # the packed records, unpacked
     k = k0
+    (theta, thd, q1, q1d, tip, p1, p2, y, torque, _, root, hinge, speed) = observe_chain(
+        qpos, qvel, theta_q, theta_v, flex_q, flex_v, seg, proj, w, wd, state[0], cyl[0],
+        length, moment, a, moment_k, root_k, root_c)
     while True:
-        (theta, thd, q1, q1d, tip, p1, p2, y, torque, _, root, _, _) = observe_chain(
-            qpos, qvel, theta_q, theta_v, flex_q, flex_v, seg, proj, w, wd, state[0], cyl[0],
-            length, moment, a, moment_k, root_k, root_c)
         m_theta, m_tip, m_p1, m_p2 = read_sensors(sigma, step, noise[k - k0], theta, tip, p1,
                                                   p2)
         u = law_tick(kind, law[0], law[1], law[2], law[3], gain, x, mem, scalars, law[4], table,
@@ -116,7 +117,8 @@ def run_ticks(step1, step2, model, data, cyl, state, spool, length, velocity, ct
             t += dt
         if k == k1 - 1:
             return k, clamped, frame
-        _, _, _, _, _, p1, p2, y, _, _, _, hinge, speed = observe_chain(
+        # the next tick's observation, and the plant's bounds on it
+        (theta, thd, q1, q1d, tip, p1, p2, y, torque, _, root, hinge, speed) = observe_chain(
             qpos, qvel, theta_q, theta_v, flex_q, flex_v, seg, proj, w, wd, state[0], cyl[0],
             length, moment, a, moment_k, root_k, root_c)
         if not (hinge <= max_hinge and speed <= max_speed and warning[bad] == 0
@@ -125,18 +127,13 @@ def run_ticks(step1, step2, model, data, cyl, state, spool, length, velocity, ct
         k += 1
 
 
-_PLACEHOLDERS = None
-
-
+@functools.cache
 def _placeholders() -> tuple:
-    global _PLACEHOLDERS
-    if _PLACEHOLDERS is None:
-        records = [pack(dt, {n: 0.0 for n in dt.names})
-                   for dt in (ARM_DTYPE, HYBRID_DTYPE, CYLINDER_DTYPE, CYLINDER_DTYPE)]
-        _PLACEHOLDERS = (*records, np.zeros((4, 2)), np.zeros(4), np.zeros(2),
-                         pack(CRANE_DTYPE, {n: 0.0 for n in CRANE_DTYPE.names}),
-                         np.zeros((4, 2)))
-    return _PLACEHOLDERS
+    """Records and arrays of every law-argument type, for the laws that do not use them."""
+    records = [pack(dt, {n: 0.0 for n in dt.names})
+               for dt in (ARM_DTYPE, HYBRID_DTYPE, CYLINDER_DTYPE, CYLINDER_DTYPE)]
+    return (*records, np.zeros((4, 2)), np.zeros(4), np.zeros(2),
+            pack(CRANE_DTYPE, {n: 0.0 for n in CRANE_DTYPE.names}), np.zeros((4, 2)))
 
 
 def law_arguments(law: LawPack) -> tuple:
