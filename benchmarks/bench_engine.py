@@ -6,7 +6,8 @@
    and open loop against the same number of bare ``mj_step`` calls made in C
    (``mujoco.mj_step(m, d, nstep)``), interleaved run by run (this VM's speed drifts).
 2. A 24-point grid, ``mjflex sweep --workers 2`` as a whole process, against 24 x 50 000 bare
-   steps spread over 2 cores plus 0.5 s (the target: within 1.5x of that).
+   steps spread over 2 cores (timed just before and after each run), the target being
+   1.5 x that + 0.5 s.
 3. How cost grows: links 5/10/20/40 at their stable steps; duration 5/50/500 s (wall time per
    simulated second, and the peak memory the run allocated, against what it records).
 
@@ -21,6 +22,7 @@ import subprocess
 import sys
 import time
 import tracemalloc
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 
 import mujoco
@@ -61,22 +63,51 @@ def loop_ratios(repeats: int) -> None:
               f"bare {statistics.median(bares):.3f} s for {first.steps} steps")
 
 
+def bare_grid_on_cores(cores: int = 2) -> float:
+    """Wall time of 24 x 50 000 bare ``mj_step`` calls (each run in C) spread over ``cores``
+    threads: what this machine's cores do with bare stepping (MuJoCo releases the GIL)."""
+    model, _ = load_model(Params())
+
+    def one(_: int) -> None:
+        data = mujoco.MjData(model)
+        data.qpos[0] = 0.5236
+        data.ctrl[0] = 6.0e4
+        mujoco.mj_forward(model, data)
+        mujoco.mj_step(model, data, 50_000)
+
+    start = time.perf_counter()
+    with ThreadPoolExecutor(cores) as pool:
+        list(pool.map(one, range(24)))
+    return time.perf_counter() - start
+
+
 def sweep_target(repeats: int) -> None:
-    print("## 2. 24-point sweep, --workers 2, whole process")
+    print("## 2. 24-point sweep, --workers 2, whole process, against 24 x 50 000 bare steps "
+          "over 2 cores, timed just before and after each run (this VM's speed drifts): as "
+          "one core's time / 2 (the ideal) and as run on 2 threads (what the cores do)")
     cmd = ["mjflex", "sweep", "--set", "payload=0,200,400,600", "--set",
            "beta_e=1e9,1.5e9,2e9", "--set", "EI=0.99e8,1e8", "--workers", "2", "--quiet",
            "--json", "/dev/null"]
-    bare = statistics.median(bare_seconds(Params(), 50_000) for _ in range(3))
-    target = 1.5 * (24 * bare / 2) + 0.5
+
+    def bare() -> tuple[float, float]:
+        one = statistics.median(bare_seconds(Params(), 50_000) for _ in range(3))
+        return 24 * one / 2, bare_grid_on_cores(2)
+
     for engine in ("local", "process"):
-        walls = []
+        walls, ideal, threaded = [], [], []
         for _ in range(repeats):
+            before = bare()
             start = time.perf_counter()
             subprocess.run([*cmd, "--engine", engine], check=True)
             walls.append(time.perf_counter() - start)
-        print(f"engine {engine:8s}: {spread(walls)} s; 24 x 50 000 bare over 2 cores = "
-              f"{24 * bare / 2:.2f} s, target {target:.2f} s -> ratio to target "
-              f"{statistics.median(walls) / target:.2f}")
+            after = bare()
+            ideal.append(0.5 * (before[0] + after[0]))
+            threaded.append(0.5 * (before[1] + after[1]))
+        r_ideal = [w / (1.5 * b + 0.5) for w, b in zip(walls, ideal, strict=True)]
+        r_threads = [w / (1.5 * b + 0.5) for w, b in zip(walls, threaded, strict=True)]
+        print(f"engine {engine:8s}: {spread(walls)} s; bare ideal {spread(ideal)} s, on 2 "
+              f"threads {spread(threaded)} s; wall / (1.5 x bare + 0.5 s): ideal "
+              f"{spread(r_ideal)}, threads {spread(r_threads)} (target <= 1)")
 
 
 def scaling() -> None:
