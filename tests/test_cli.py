@@ -112,3 +112,16 @@ def test_simulate_observer_flags(capsys):
     assert code == 2 and "--observer applies to --controller backstepping" in err
     code, _, err = run(capsys, "simulate", "--controller", "crane", "--poles", "-5,-3+5j,-3-5j")
     assert code == 2 and "--poles applies to" in err and "crane" in err
+
+
+def test_the_console_script_asks_for_one_blas_thread_unless_told(monkeypatch):
+    from mjflex import cli
+
+    for name in cli.BLAS_THREADS:
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setenv("MKL_NUM_THREADS", "3")  # the user's choice stays
+    cli.single_threaded_blas()
+    import os
+
+    assert os.environ["OPENBLAS_NUM_THREADS"] == "1"
+    assert os.environ["MKL_NUM_THREADS"] == "3"

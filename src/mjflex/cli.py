@@ -1040,6 +1040,18 @@ def _say(text: str) -> None:
         pass
 
 
+BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def single_threaded_blas() -> None:
+    """One BLAS thread for this process unless the environment says otherwise (set before numpy
+    loads, and inherited by process-pool workers). mjflex's matrices are 4x4 to 40x40, for which
+    BLAS threads only cost: after each call OpenBLAS's workers spin for a while, and a sweep's
+    rollout on the other core ran 1.3-1.6x slower beside them (`benchmarks/bench_engine.py`)."""
+    for name in BLAS_THREADS:
+        os.environ.setdefault(name, "1")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``mjflex`` console script; returns the exit status.
 
@@ -1052,6 +1064,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         from mjflex._interrupt import install
 
         install()
+        single_threaded_blas()
     parser = build_parser()
     argv = _join_negative_values(list(sys.argv[1:] if argv is None else argv))
     try:
