@@ -16,6 +16,13 @@ A benchmark, not a test: numbers depend on the machine and on what else runs on 
 
 from __future__ import annotations
 
+import os
+
+# as the console script does (mjflex.cli.single_threaded_blas): OpenBLAS's workers spinning
+# after a controller's design would slow the rollout beside them; set before numpy loads
+for _name in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
+
 import argparse
 import statistics
 import subprocess
