@@ -46,8 +46,8 @@ import mujoco
 import numpy as np
 
 import mjflex
-import mjflex.gym.vector as gym_vector
 from mjflex.gym import FlexBoomEnv, FlexBoomVectorEnv
+from mjflex.tick_loop import ObservedBatch
 
 CORES = os.cpu_count() or 1
 
@@ -114,12 +114,12 @@ def single(repeats: int, ticks: int) -> None:
 def batched(repeats: int, ticks: int, batches: list[int]) -> None:
     print(f"## 2. batched: {ticks} steps of B cranes per timing, {CORES} cores")
     duration = (ticks + 10) / 1000.0
-    real_tick = gym_vector.FlexBoomVectorEnv._tick
+    real_tick = ObservedBatch.tick
     inside = [0.0]
 
-    def timed_tick(self, live):
+    def timed_tick(self, *args):
         start = time.perf_counter()
-        out = real_tick(self, live)
+        out = real_tick(self, *args)
         inside[0] += time.perf_counter() - start
         return out
 
@@ -138,13 +138,13 @@ def batched(repeats: int, ticks: int, batches: list[int]) -> None:
                 acts = actions(hold, ticks)
                 bare = bare_seconds([p.model for p in plants], [p.data for p in plants],
                                     10 * ticks, CORES)
-                gym_vector.FlexBoomVectorEnv._tick = timed_tick
+                ObservedBatch.tick = timed_tick
                 inside[0] = 0.0
                 start = time.perf_counter()
                 for a in acts:
                     env.step(a)
                 wall = time.perf_counter() - start
-                gym_vector.FlexBoomVectorEnv._tick = real_tick
+                ObservedBatch.tick = real_tick
                 if rep:
                     rows[name][0].append(b * ticks / wall)
                     rows[name][1].append(100 * bare / wall)

@@ -296,6 +296,38 @@ def test_batched_rows_equal_sync_vector_env(mode):
     assert vec.metadata["autoreset_mode"] is mode
 
 
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+def test_batched_lane_rows_equal_sync_vector_env(mode, dtype):
+    # no sensor noise: the vector env books the plain ticks on arrays (its lane); moves,
+    # events, end-stop terminations and resets are ticks the sub-envs book themselves
+    timeline = Timeline(moves=(Move(0.0, math.radians(40.0)), Move(0.08, math.radians(30.0))),
+                        events=(PayloadChange(0.03, 300.0), TipForce(0.1, 200.0, -300.0, 0.04)))
+    fields = {"duration": 0.15, "randomize": True, "theta0": math.radians(16.0),
+              "scenario": timeline, "dtype": dtype, "theta_target": math.radians(40.0)}
+    vec = FlexBoomVectorEnv(4, autoreset_mode=mode, **fields)
+    sync = gymnasium.vector.SyncVectorEnv([lambda: FlexBoomEnv(**fields) for _ in range(4)],
+                                          autoreset_mode=mode)
+    o1, _ = vec.reset(seed=3)
+    o2, _ = sync.reset(seed=3)
+    np.testing.assert_array_equal(o1, o2)
+    rng = np.random.default_rng(4)
+    acts = rng.uniform(-0.3, 0.3, (400, 4, 1))
+    acts[:, 0] = -1.0  # drives crane 0 onto its lower end stop, again after each reset
+    terminated, truncated, lane_ticks = 0, 0, 0
+    for k, a in enumerate(acts):
+        r1, r2 = vec.step(a), sync.step(a)
+        for x, y in zip(r1[:4], r2[:4], strict=True):
+            np.testing.assert_array_equal(x, y, err_msg=f"step {k}")
+        np.testing.assert_array_equal(r1[4]["t"], r2[4]["t"], err_msg=f"step {k}")
+        terminated += int(r1[2][0])
+        truncated += int(r1[3][1:].sum())
+        lane_ticks += int(vec._lane.on.sum())
+    # crane 0 hit its end stop in several episodes, the others ran to the end, and most
+    # ticks were booked by the lane
+    assert terminated >= 3 and truncated >= 3 and lane_ticks > 400
+
+
 @pytest.mark.parametrize("parallel", [True, False])
 def test_batched_rows_equal_single_envs(parallel):
     vec = FlexBoomVectorEnv(2, duration=0.05, randomize=True, parallel=parallel)

@@ -35,7 +35,7 @@ from mjflex.controllers.base import LAW_CRANE, LAW_HYBRID, LawPack
 from mjflex.controllers.crane import CRANE_DTYPE, crane_tick
 from mjflex.controllers.open_loop import open_loop_tick
 from mjflex.engine import run_steps
-from mjflex.hydraulics.stepper import CYLINDER_DTYPE
+from mjflex.hydraulics.stepper import CYLINDER_DTYPE, STOP_TIME
 from mjflex.mujoco_plant import observe_chain
 from mjflex.sensors import read_sensors
 
@@ -152,14 +152,23 @@ if HAVE_NUMBA:
     def step_observe_batch(step1, step2, models, datas, cyls, states, spools, lengths,
                            velocities, ctrls, biases, acts, dt, n_steps, qpos, qvel, theta_q,
                            theta_v, flex_q, flex_v, seg, proj, w, wd, moment, moment_k, root_k,
-                           root_c, clamped, out):
-        """One control tick of many MuJoCo plants in one parallel region (``prange``, no GIL):
-        plant ``b`` steps ``n_steps[b]`` physics steps with the spool it holds
-        (:func:`~mjflex.engine.run_steps`; clamped steps into ``clamped[b]``), then
-        :func:`~mjflex.mujoco_plant.observe_chain`'s 13 values go to ``out[b]``."""
+                           root_c, warnings, bad, max_hinge, max_speed, y_lo, y_hi, commands,
+                           t0, target, prev_tip, rate, u, weights, clamped, out):
+        """One control tick of many MuJoCo plants in one parallel region (``prange``, no GIL).
+        Plant ``b`` holds the spool ``commands[b]`` [m] over ``n_steps[b]`` physics steps
+        (:func:`~mjflex.engine.run_steps`; clamped steps into ``clamped[b]``); then ``out[b]``
+        gets :func:`~mjflex.mujoco_plant.observe_chain`'s 13 values, and in the columns of
+        :class:`ObservedBatch`: ``CHECKED`` 1.0 where the plant's divergence and stroke check
+        will pass (else 0.0: the plant's own check decides), ``STOP`` the time its cylinders
+        spent on an end stop [s], ``TIME`` the plant time after the tick (``t0[b]`` plus the
+        steps, added as MuJoCo adds them) and ``COST`` the env's tick cost for ``target``,
+        the previous tip deflection, the control rate, the action ``u`` and the reward
+        ``weights`` (the arithmetic of ``FlexBoomEnv._end``, in its order)."""
+        wt, wv, wu = weights[0], weights[1], weights[2]
         for i in numba.prange(models.size):
             b = np.int64(i)  # prange counts in uint64
             a = acts[b][0]
+            spools[b][0] = commands[b]
             clamped[b] = run_steps(step1, step2, models[b], datas[b], cyls[b], states[b],
                                    spools[b], lengths[b], velocities[b], ctrls[b], biases[b],
                                    acts[b], dt[b], n_steps[b])
@@ -167,23 +176,42 @@ if HAVE_NUMBA:
                                    flex_v[b], seg[b], proj[b], w[b], wd[b], states[b][0],
                                    cyls[b][0], lengths[b], moment[b], a, moment_k[b],
                                    root_k[b], root_c[b])
+            total = 0.0
             for j in range(13):
                 out[b, j] = values[j]
+            for j in range(11):
+                total += values[j]
+            out[b, 13] = 1.0 if (values[11] <= max_hinge[b] and values[12] <= max_speed[b]
+                                 and warnings[b][bad[b]] == 0
+                                 and y_lo[b] <= values[7] <= y_hi[b]
+                                 and math.isfinite(total)) else 0.0
+            stop = 0.0
+            for c in range(states[b].shape[0]):
+                stop += states[b][c, STOP_TIME]
+            out[b, 14] = stop
+            t = t0[b]
+            for _ in range(n_steps[b]):
+                t += dt[b]
+            out[b, 15] = t
+            e = values[0] - target[b]
+            r = (values[4] - prev_tip[b]) * rate[b]
+            out[b, 16] = wt * e * e + wv * r * r + wu * u[b] * u[b]
 else:  # pragma: no cover
     step_observe_batch = None
 
 
 class ObservedBatch:
     """Compiled MuJoCo plants (each after its reset) packed once for
-    :func:`step_observe_batch`: ``tick()`` steps them all one control tick and returns the
-    (B, 13) observation values and the clamped steps. Rebuild it when a plant changes or is
+    :func:`step_observe_batch`: ``tick(...)`` steps them all one control tick and returns the
+    (B, 17) values and the clamped steps. Rebuild it when a plant changes or is
     reset (its moment index moves): :meth:`packs` says whether it packs these plants in this
     state (it holds them, so their identity is never reused while it lives)."""
 
     # loop_views' positions of what the batch reads per plant
     _LISTS = {"cyls": 4, "states": 5, "spools": 6, "lengths": 7, "velocities": 8, "ctrls": 9,
               "biases": 10, "acts": 11, "qpos": 14, "qvel": 15, "flex_q": 18, "flex_v": 19,
-              "seg": 20, "proj": 21, "w": 22, "wd": 23, "moment": 24}
+              "seg": 20, "proj": 21, "w": 22, "wd": 23, "moment": 24, "warnings": 28}
+    CHECKED, STOP, TIME, COST = 13, 14, 15, 16  # columns of the values after observe_chain's
 
     def __init__(self, plants: list) -> None:
         from numba import typed
@@ -202,9 +230,11 @@ class ObservedBatch:
             lists["ctrls"], lists["biases"], lists["acts"], col(12, float), col(13, np.int64),
             lists["qpos"], lists["qvel"], col(16, np.int64), col(17, np.int64), lists["flex_q"],
             lists["flex_v"], lists["seg"], lists["proj"], lists["w"], lists["wd"],
-            lists["moment"], col(25, np.int64), col(26, float), col(27, float))
+            lists["moment"], col(25, np.int64), col(26, float), col(27, float),
+            lists["warnings"], col(29, np.int64), col(30, float), col(31, float),
+            col(32, float), col(33, float))
         self.clamped = np.zeros(len(plants), dtype=np.int64)
-        self.values = np.zeros((len(plants), 13))
+        self.values = np.zeros((len(plants), 17))
 
     def packs(self, plants: list) -> bool:
         """Whether this batch steps exactly ``plants``, in this order and reset state."""
@@ -212,6 +242,12 @@ class ObservedBatch:
                 and all(a is b for a, b in zip(plants, self.plants, strict=True))
                 and [p._moment_k for p in plants] == self._moments)
 
-    def tick(self) -> tuple[np.ndarray, np.ndarray]:
-        step_observe_batch(*self._args, self.clamped, self.values)
+    def tick(self, commands: np.ndarray, t0: np.ndarray, target: np.ndarray,
+             prev_tip: np.ndarray, rate: np.ndarray, u: np.ndarray,
+             weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One control tick of every plant with spool ``commands[b]`` [m]; returns the
+        (B, 17) values of :func:`step_observe_batch` (its other arguments) and the clamped
+        steps."""
+        step_observe_batch(*self._args, commands, t0, target, prev_tip, rate, u, weights,
+                           self.clamped, self.values)
         return self.values, self.clamped

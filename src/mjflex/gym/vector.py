@@ -34,8 +34,28 @@ from gymnasium.vector.utils import batch_space
 
 from mjflex.engine import step_batch
 from mjflex.gym.env import FlexBoomConfig, FlexBoomEnv
+from mjflex.interface import Observation
 
 __all__ = ["FlexBoomVectorEnv"]
+
+
+class _Lane:
+    """The state of the sub-envs whose plain ticks the vector env books on arrays (``on``):
+    tick count ``k`` and the first tick ``until`` the sub-env must book itself, last action
+    ``u``, plant time ``t`` [s], the observation's values (θ .. root moment, as in
+    :class:`~mjflex.interface.Observation` after t), target [rad], control rate [Hz]; and every
+    sub-env's ``spool_max`` [m]."""
+
+    def __init__(self, n: int) -> None:
+        self.on = np.zeros(n, dtype=np.bool_)
+        self.k = np.zeros(n, dtype=np.int64)
+        self.until = np.zeros(n, dtype=np.int64)
+        self.u = np.zeros(n)
+        self.t = np.zeros(n)
+        self.values = np.zeros((n, 11))
+        self.target = np.zeros(n)
+        self.rate = np.ones(n)
+        self.spool_max = np.zeros(n)
 
 
 class FlexBoomVectorEnv(VectorEnv):
@@ -74,6 +94,8 @@ class FlexBoomVectorEnv(VectorEnv):
         self._autoreset = np.zeros(num_envs, dtype=np.bool_)
         self._cache: dict = {}  # step_batch's packed batch, kept between ticks
         self._batch: Any = None  # the ObservedBatch of the live plants, kept between ticks
+        self._lane = _Lane(num_envs)
+        self._weights = np.array(first._w, dtype=float)
 
     def reset(self, *, seed: int | list[int | None] | None = None,
               options: dict[str, Any] | None = None):
@@ -95,41 +117,53 @@ class FlexBoomVectorEnv(VectorEnv):
         infos: dict[str, Any] = {}
         for i in np.flatnonzero(mask):
             self._obs[i], info = self.envs[i].reset(seed=seeds[i], options=options or None)
+            self._lane_enter(i)
             infos = self._add_info(infos, info, i)
         self._terminations[mask] = self._truncations[mask] = self._autoreset[mask] = False
         return self._obs.copy(), infos
 
     def step(self, actions: Any):
         actions = np.asarray(actions, dtype=float).reshape(self.num_envs, -1)
-        envs, mode = self.envs, self.autoreset_mode
+        envs, mode, lane = self.envs, self.autoreset_mode, self._lane
         infos: dict[str, Any] = {}
         times = np.full(self.num_envs, np.nan)  # info["t"]: each sub-env's plant time [s]
-        live = []
+        batched = self._batched()
+        live, python = [], []
         for i, env in enumerate(envs):
             if not self._autoreset[i]:
-                env._begin(actions[i])
                 live.append(i)
+                if not (batched and lane.on[i] and lane.k[i] < lane.until[i]):
+                    self._lane_sync(i)
+                    env._begin(actions[i])
+                    python.append(i)
                 continue
             if mode is AutoresetMode.DISABLED:
                 raise RuntimeError(f"sub-env {i}'s episode is over and autoreset is disabled: "
                                    "reset(options={'reset_mask': ...}) first")
             self._obs[i], info = env.reset()
+            self._lane_enter(i)
             infos = self._add_reset_info(infos, info, i, times)
             self._rewards[i] = 0.0
             self._terminations[i] = self._truncations[i] = False
         if live:
-            clamped, values = self._tick(live)
-            for j, i in enumerate(live):
+            if batched:
+                ends = self._batched_tick(live, set(python), actions, times)
+            else:
+                clamped = self._serial_tick(live)
+                ends = [(i, envs[i]._end(c)) for i, c in zip(live, clamped, strict=True)]
+            for i, end in ends:
                 env = envs[i]
                 (self._obs[i], self._rewards[i], self._terminations[i], self._truncations[i],
-                 extra) = env._end(clamped[j], None if values is None else values[j])
+                 extra) = end
                 times[i] = env._true.t
                 if extra is None:
+                    self._lane_enter(i)
                     continue
                 if mode is AutoresetMode.SAME_STEP:
                     infos = self._add_info(infos, {"final_obs": self._obs[i].copy(),
                                                    "final_info": {"t": times[i], **extra}}, i)
                     self._obs[i], info = env.reset()
+                    self._lane_enter(i)
                     infos = self._add_reset_info(infos, info, i, times)
                 else:
                     infos = self._add_info(infos, extra, i)
@@ -139,23 +173,107 @@ class FlexBoomVectorEnv(VectorEnv):
         return (self._obs.copy(), self._rewards.copy(), self._terminations.copy(),
                 self._truncations.copy(), infos)
 
-    def _tick(self, live: list[int]) -> tuple[Any, np.ndarray | None]:
-        """The physics of one tick for the sub-envs ``live``: their clamped steps, and their
-        observation values where computed with the physics (compiled plants, ``parallel``:
-        one :class:`~mjflex.tick_loop.ObservedBatch` region), else None."""
-        plants = [self.envs[i].plant for i in live]
-        if self.parallel and len(plants) > 1 and all(p.compiled for p in plants):
-            from mjflex.tick_loop import ObservedBatch
+    # --- the lane: plain ticks booked on arrays ----------------------------------------------
+    def _batched(self) -> bool:
+        """Whether this tick runs in one compiled region (``parallel``, compiled plants)."""
+        return (self.parallel and self.num_envs > 1
+                and all(env.plant is not None and env.plant.compiled for env in self.envs))
 
-            batch = self._batch
-            if batch is None or not batch.packs(plants):
-                batch = self._batch = ObservedBatch(plants)
-            values, clamped = batch.tick()
-            return clamped.tolist(), values
-        steppers = [p.stepper for p in plants]
+    def _lane_enter(self, i: int) -> None:
+        """After sub-env ``i``'s reset or a tick it booked itself: take its state into the
+        lane (``lane.on[i]``) when its coming ticks can be booked on arrays: no log, no sensor
+        noise, compiled plant; ``lane.until[i]`` is the first tick it must book itself (an
+        event's tick, the tick before a move, the last tick)."""
+        env, lane = self.envs[i], self._lane
+        lane.on[i] = False
+        if env.plant is None:
+            return
+        lane.spool_max[i] = env._spool_max
+        if (env._done or env._logged or env._sensors.active or not env.plant.compiled):
+            return
+        k, until = env._k, env._n_ticks - 1
+        for tick in env._actions:
+            if k <= tick < until:
+                until = tick
+        for tick in env._moves:
+            if k <= tick - 1 < until:
+                until = tick - 1
+        true = env._true
+        lane.on[i] = True
+        lane.k[i], lane.until[i], lane.u[i] = k, until, env._u
+        lane.t[i], lane.target[i], lane.rate[i] = true.t, env._target, env._rate
+        lane.values[i] = true[1:]
+
+    def _lane_sync(self, i: int) -> None:
+        """Give sub-env ``i`` back the state the lane kept for it (its tick count, last action,
+        the plant's observation and its own), and take it out of the lane."""
+        lane = self._lane
+        if not lane.on[i]:
+            return
+        env = self.envs[i]
+        env._k, env._u = int(lane.k[i]), float(lane.u[i])
+        env._true = Observation(float(lane.t[i]), *lane.values[i].tolist())
+        env._obs = self._obs[i].copy()
+        lane.on[i] = False
+
+    def _batched_tick(self, live: list[int], python: set[int], actions: np.ndarray,
+                      times: np.ndarray) -> list:
+        """One tick of the sub-envs ``live`` in one :class:`~mjflex.tick_loop.ObservedBatch`
+        region. The sub-envs in ``python`` have begun their tick themselves and end it
+        themselves (``FlexBoomEnv._end``); the others (the lane) are plain ticks, booked here
+        on arrays with the same arithmetic (the region's cost and check), unless the check
+        fails or a stop is touched: then they end it themselves too. Returns the ``_end``
+        results as (index, result)."""
+        from mjflex.tick_loop import ObservedBatch as OB
+
+        envs, lane = self.envs, self._lane
+        plants = [envs[i].plant for i in live]
+        batch = self._batch
+        if batch is None or not batch.packs(plants):
+            batch = self._batch = OB(plants)
+        idx = np.array(live)
+        u = actions[idx, 0]
+        in_lane = np.array([i not in python for i in live])
+        bad = np.flatnonzero(in_lane & ~np.isfinite(u))
+        if bad.size:  # the sub-env's own check words the error
+            i = live[bad[0]]
+            self._lane_sync(i)
+            envs[i]._begin(actions[i])
+        u = np.clip(u, -1.0, 1.0)
+        values, clamped = batch.tick(u * lane.spool_max[idx], lane.t[idx], lane.target[idx],
+                                     lane.values[idx, 4], lane.rate[idx], u, self._weights)
+        plain = in_lane & (values[:, OB.CHECKED] != 0.0) & (values[:, OB.STOP] == 0.0)
+        others = []
+        for j in np.flatnonzero(~plain):
+            i = live[j]
+            if i not in python:  # a lane tick that may fail or touched a stop
+                self._lane_sync(i)
+                envs[i]._u = float(u[j])
+            others.append((i, envs[i]._end(int(clamped[j]), values[j, :13])))
+        j = np.flatnonzero(plain)
+        if j.size:
+            i = idx[j]
+            lane.k[i] += 1
+            lane.u[i] = u[j]
+            lane.t[i] = values[j, OB.TIME]
+            lane.values[i] = values[j, :11]
+            self._obs[i, 0], self._obs[i, 1] = values[j, 0], values[j, 4]
+            self._obs[i, 2], self._obs[i, 3] = values[j, 5], values[j, 6]
+            self._obs[i, 4] = lane.target[i]
+            self._rewards[i] = -values[j, OB.COST]
+            self._terminations[i] = self._truncations[i] = False
+            times[i] = values[j, OB.TIME]
+            for jj in j[clamped[j] > 0]:  # the plant's cavitation count stays current
+                envs[live[jj]].plant._cav += int(clamped[jj])
+        return others
+
+    def _serial_tick(self, live: list[int]) -> list[int]:
+        """The physics of one tick for the sub-envs ``live``, one after another, or in one
+        :func:`~mjflex.engine.step_batch` when ``parallel``: their clamped steps."""
+        steppers = [self.envs[i].plant.stepper for i in live]
         steps = [self.envs[i]._n_steps for i in live]
         return (step_batch(steppers, steps, self._cache) if self.parallel else
-                [s.steps(n, s.spool) for s, n in zip(steppers, steps, strict=True)]), None
+                [s.steps(n, s.spool) for s, n in zip(steppers, steps, strict=True)])
 
     def _add_reset_info(self, infos: dict, info: dict, i: int, times: np.ndarray) -> dict:
         times[i] = info["t"]
