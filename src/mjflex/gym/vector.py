@@ -1,11 +1,14 @@
 """Many cranes stepped in one call: a ``gymnasium.vector.VectorEnv`` on the compiled engine.
 
 ``FlexBoomVectorEnv(num_envs, config, **fields).step(actions)`` does what ``num_envs``
-:class:`~mjflex.gym.FlexBoomEnv` steps would, in three passes: every sub-env's events and spool
-command, then ONE call that runs all their physics steps of the tick and their plants'
-observations on all cores (:class:`mjflex.tick_loop.ObservedBatch`: compiled plants, one
-parallel region, no GIL), then every sub-env's check, sensors and reward. The rows equal those
-of ``gymnasium.vector.SyncVectorEnv`` over the same
+:class:`~mjflex.gym.FlexBoomEnv` steps would, with ONE compiled call per tick
+(:class:`mjflex.tick_loop.ObservedBatch`: compiled plants, one parallel region, no GIL) that
+steps every crane's physics and computes its observation, check, time and tick cost. A plain
+tick (no event, no move, no end stop, not the last tick, no log, no sensor noise) is booked here
+on arrays for all such cranes at once (the *lane*, :class:`_Lane`); any other tick the sub-env
+books itself (``_begin``/``_end``) from the state the lane hands back (:meth:`_lane_sync`). The
+sub-envs' own attributes are therefore current only between such ticks: step them through this
+env, not one by one. The rows equal those of ``gymnasium.vector.SyncVectorEnv`` over the same
 :class:`~mjflex.gym.FlexBoomEnv` s with the same seeds (tested).
 
 Autoreset: ``autoreset_mode`` as gymnasium's vector API defines it, default
