@@ -328,6 +328,19 @@ def test_batched_lane_rows_equal_sync_vector_env(mode, dtype):
     assert terminated >= 3 and truncated >= 3 and lane_ticks > 400
 
 
+def test_batched_bad_actions_are_refused_in_index_order():
+    # crane 1 logs (it books its own ticks), crane 0 is in the lane: the first bad action by
+    # index is the one refused, as SyncVectorEnv does
+    vec = FlexBoomVectorEnv(2, duration=0.05)
+    sync = gymnasium.vector.SyncVectorEnv([lambda: FlexBoomEnv(duration=0.05)] * 2)
+    vec.envs[1].log = sync.envs[1].log = True
+    vec.reset(seed=0)
+    sync.reset(seed=0)
+    for env in (vec, sync):
+        with pytest.raises(ValueError, match="got nan"):
+            env.step(np.array([[np.nan], [np.inf]]))
+
+
 @pytest.mark.parametrize("parallel", [True, False])
 def test_batched_rows_equal_single_envs(parallel):
     vec = FlexBoomVectorEnv(2, duration=0.05, randomize=True, parallel=parallel)

@@ -29,6 +29,7 @@ waiting for a descheduled worker costs milliseconds (``benchmarks/bench_gym.py``
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -139,6 +140,9 @@ class FlexBoomVectorEnv(VectorEnv):
                     self._lane_sync(i)
                     env._begin(actions[i])
                     python.append(i)
+                elif not math.isfinite(actions[i, 0]):  # refused by the sub-env, in order
+                    self._lane_sync(i)
+                    env._begin(actions[i])
                 continue
             if mode is AutoresetMode.DISABLED:
                 raise RuntimeError(f"sub-env {i}'s episode is over and autoreset is disabled: "
@@ -235,14 +239,8 @@ class FlexBoomVectorEnv(VectorEnv):
         if batch is None or not batch.packs(plants):
             batch = self._batch = OB(plants)
         idx = np.array(live)
-        u = actions[idx, 0]
         in_lane = np.array([i not in python for i in live])
-        bad = np.flatnonzero(in_lane & ~np.isfinite(u))
-        if bad.size:  # the sub-env's own check words the error
-            i = live[bad[0]]
-            self._lane_sync(i)
-            envs[i]._begin(actions[i])
-        u = np.clip(u, -1.0, 1.0)
+        u = np.clip(actions[idx, 0], -1.0, 1.0)  # finite: step() refused the others
         values, clamped = batch.tick(u * lane.spool_max[idx], lane.t[idx], lane.target[idx],
                                      lane.values[idx, 4], lane.rate[idx], u, self._weights)
         plain = in_lane & (values[:, OB.CHECKED] != 0.0) & (values[:, OB.STOP] == 0.0)
