@@ -279,16 +279,21 @@ def _run(env, acts):
     return out
 
 
-@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
-def test_batched_rows_equal_sync_vector_env(mode):
-    fields = {"duration": 0.02, "randomize": True, "preset": "realistic"}
-    vec = FlexBoomVectorEnv(3, autoreset_mode=mode, **fields)
-    sync = gymnasium.vector.SyncVectorEnv([lambda: FlexBoomEnv(**fields) for _ in range(3)],
+def _vector_and_sync(n: int, mode, seed: int, **fields):
+    """FlexBoomVectorEnv and SyncVectorEnv of n FlexBoomEnv(**fields), reset with one seed
+    (their first observations and payloads checked equal)."""
+    vec = FlexBoomVectorEnv(n, autoreset_mode=mode, **fields)
+    sync = gymnasium.vector.SyncVectorEnv([lambda: FlexBoomEnv(**fields) for _ in range(n)],
                                           autoreset_mode=mode)
-    o1, i1 = vec.reset(seed=5)
-    o2, i2 = sync.reset(seed=5)
+    (o1, i1), (o2, i2) = vec.reset(seed=seed), sync.reset(seed=seed)
     np.testing.assert_array_equal(o1, o2)
     np.testing.assert_array_equal(i1["payload"], i2["payload"])
+    return vec, sync
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_batched_rows_equal_sync_vector_env(mode):
+    vec, sync = _vector_and_sync(3, mode, 5, duration=0.02, randomize=True, preset="realistic")
     acts = np.random.default_rng(0).uniform(-0.5, 0.5, (45, 3, 1))
     for k, (a, b) in enumerate(zip(_run(vec, acts), _run(sync, acts), strict=True)):
         for x, y in zip(a, b, strict=True):
@@ -303,14 +308,9 @@ def test_batched_lane_rows_equal_sync_vector_env(mode, dtype):
     # events, end-stop terminations and resets are ticks the sub-envs book themselves
     timeline = Timeline(moves=(Move(0.0, math.radians(40.0)), Move(0.08, math.radians(30.0))),
                         events=(PayloadChange(0.03, 300.0), TipForce(0.1, 200.0, -300.0, 0.04)))
-    fields = {"duration": 0.15, "randomize": True, "theta0": math.radians(16.0),
-              "scenario": timeline, "dtype": dtype, "theta_target": math.radians(40.0)}
-    vec = FlexBoomVectorEnv(4, autoreset_mode=mode, **fields)
-    sync = gymnasium.vector.SyncVectorEnv([lambda: FlexBoomEnv(**fields) for _ in range(4)],
-                                          autoreset_mode=mode)
-    o1, _ = vec.reset(seed=3)
-    o2, _ = sync.reset(seed=3)
-    np.testing.assert_array_equal(o1, o2)
+    vec, sync = _vector_and_sync(4, mode, 3, duration=0.15, randomize=True,
+                                 theta0=math.radians(16.0), scenario=timeline, dtype=dtype,
+                                 theta_target=math.radians(40.0))
     rng = np.random.default_rng(4)
     acts = rng.uniform(-0.3, 0.3, (400, 4, 1))
     acts[:, 0] = -1.0  # drives crane 0 onto its lower end stop, again after each reset
