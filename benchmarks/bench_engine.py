@@ -16,12 +16,9 @@ A benchmark, not a test: numbers depend on the machine and on what else runs on 
 
 from __future__ import annotations
 
-import os
+from mjflex.cli import single_threaded_blas  # imports no numpy
 
-# as the console script does (mjflex.cli.single_threaded_blas): OpenBLAS's workers spinning
-# after a controller's design would slow the rollout beside them; set before numpy loads
-for _name in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_name, "1")
+single_threaded_blas()  # as the console script does, before numpy loads
 
 import argparse
 import statistics

@@ -328,6 +328,25 @@ def test_batched_lane_rows_equal_sync_vector_env(mode, dtype):
     assert terminated >= 3 and truncated >= 3 and lane_ticks > 400
 
 
+def test_batched_lane_failures_equal_sync_vector_env():
+    # end stops off: a crane driven out of its stroke fails (the lane's compiled check must
+    # hand that tick to the plant's own check), resets and goes on
+    vec, sync = _vector_and_sync(3, AutoresetMode.NEXT_STEP, 7, duration=0.3, randomize=True,
+                                 theta0=math.radians(16.0),
+                                 overrides={"end_stop_stiffness": 0.0})
+    acts = np.random.default_rng(8).uniform(-0.2, 0.2, (300, 3, 1))
+    acts[:, 1] = -1.0
+    failures = 0
+    for k, a in enumerate(acts):
+        r1, r2 = vec.step(a), sync.step(a)
+        for x, y in zip(r1[:4], r2[:4], strict=True):
+            np.testing.assert_array_equal(x, y, err_msg=f"step {k}")
+        failures += int(r1[2][1])
+        if r1[2][1]:
+            assert "stroke" in r1[4]["failure"][1] and r2[4]["failure"][1] == r1[4]["failure"][1]
+    assert failures >= 2
+
+
 def test_batched_bad_actions_are_refused_in_index_order():
     # crane 1 logs (it books its own ticks), crane 0 is in the lane: the first bad action by
     # index is the one refused, as SyncVectorEnv does

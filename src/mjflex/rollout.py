@@ -1,9 +1,13 @@
 """The closed loop: plant + controller at the control rate -> :class:`Trajectory`.
 
-:func:`rollout` runs one closed loop; :func:`rollout_many` runs several in lockstep, one control
-tick at a time: each controller decides in turn (Python), then every plant's physics steps of the
-tick run at once on all cores (:func:`mjflex.engine.step_batch`, compiled MuJoCo plants) — the
-batched rollouts of a sweep. Both are the same loop; a single rollout is a batch of one.
+:func:`rollout` runs one closed loop; :func:`rollout_many` runs several. A run on a compiled
+MuJoCo plant whose controller has a compiled law runs the ticks between moves and events in the
+compiled tick loop (:mod:`mjflex.tick_loop`, no GIL), and several such runs go on threads, one per
+numba thread (:func:`run_on_threads`). Other runs go in lockstep, one control tick at a time: each
+controller decides in turn (Python), then every plant's physics steps of the tick run at once on
+all cores (:func:`mjflex.engine.step_batch`). The Python tick (:meth:`_Run.decide`, the plant's
+steps, :meth:`_Run.finish`) is the reference every path equals bit for bit
+(tests/test_tick_loop.py).
 """
 
 from __future__ import annotations

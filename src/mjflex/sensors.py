@@ -71,6 +71,11 @@ class SensorModel:
     def _channels(self) -> list[int]:
         return [i for i, c in enumerate((0, 1, 2, 2)) if self._sigma[c]]
 
+    def _draw_one(self) -> float:
+        if not self._pending.size:
+            return float(self._rng.standard_normal())
+        return float(self._draw(1)[0])
+
     def _draw(self, n: int) -> np.ndarray:
         held, self._pending = self._pending[:n], self._pending[n:]
         if held.size == n:
@@ -79,8 +84,7 @@ class SensorModel:
 
     def _read(self, value: float, i: int) -> float:
         if self._sigma[i]:
-            value += self._sigma[i] * float(self._draw(1)[0] if self._pending.size
-                                            else self._rng.standard_normal())
+            value += self._sigma[i] * self._draw_one()
         if self._step[i]:
             value = self._step[i] * round(value / self._step[i])
         return value

@@ -40,13 +40,36 @@ from mjflex.mujoco_plant import observe_chain
 from mjflex.sensors import read_sensors
 
 __all__ = ["CHUNK_TICKS", "law_tick", "run_ticks", "law_arguments", "step_observe_batch",
-           "ObservedBatch"]
+           "ObservedBatch", "within_bounds", "time_after"]
 
 CHUNK_TICKS = 1000  # ticks per compiled call at most: an interrupt check between calls, and a
 # thread that waits for the GIL there (5 ms at most) waits once per ~60 ms of compiled ticks
 
 
 DIAGNOSTICS_WIDTH = 5  # values a law reports per tick at most
+
+
+@jit
+def within_bounds(values, warnings, max_hinge, max_speed, y_lo, y_hi):
+    """Whether the plant's own check after a tick (``MujocoPlant._check``:
+    :func:`~mjflex.interface.check_run` and the divergence bounds) passes on
+    :func:`~mjflex.mujoco_plant.observe_chain`'s ``values``, with ``warnings`` MuJoCo warnings
+    counted and the piston allowed in [``y_lo``, ``y_hi``] (the stroke, or its overtravel with
+    end stops): the same comparisons, so the compiled loops can tell which ticks need it."""
+    total = 0.0
+    for j in range(11):
+        total += values[j]
+    return (values[11] <= max_hinge and values[12] <= max_speed and warnings == 0
+            and y_lo <= values[7] <= y_hi and math.isfinite(total))
+
+
+@jit
+def time_after(t, dt, n):
+    """The plant time after ``n`` physics steps of ``dt`` from ``t``, added step by step as
+    MuJoCo adds them (so it equals ``MjData.time`` bit for bit)."""
+    for _ in range(n):
+        t += dt
+    return t
 
 
 @jit
@@ -88,10 +111,10 @@ def run_ticks(step1, step2, model, data, cyl, state, spool, length, velocity, ct
     a = act[0]
     law = (arm[0], design[0], lcyl[0], built[0], crane[0])  # the packed records, unpacked
     k = k0
-    (theta, thd, q1, q1d, tip, p1, p2, y, torque, _, root, hinge, speed) = observe_chain(
-        qpos, qvel, theta_q, theta_v, flex_q, flex_v, seg, proj, w, wd, state[0], cyl[0],
-        length, moment, a, moment_k, root_k, root_c)
+    obs = observe_chain(qpos, qvel, theta_q, theta_v, flex_q, flex_v, seg, proj, w, wd,
+                        state[0], cyl[0], length, moment, a, moment_k, root_k, root_c)
     while True:
+        theta, thd, q1, q1d, tip, p1, p2, y, torque, _, root, _, _ = obs
         m_theta, m_tip, m_p1, m_p2 = read_sensors(sigma, step, noise[k - k0], theta, tip, p1,
                                                   p2)
         u = law_tick(kind, law[0], law[1], law[2], law[3], gain, x, mem, scalars, law[4], table,
@@ -113,16 +136,13 @@ def run_ticks(step1, step2, model, data, cyl, state, spool, length, velocity, ct
         spool[0] = u
         clamped += run_steps(step1, step2, model, data, cyl, state, spool, length, velocity,
                              ctrl, bias, act, dt, n_steps)
-        for _ in range(n_steps):
-            t += dt
+        t = time_after(t, dt, n_steps)
         if k == k1 - 1:
             return k, clamped, frame
-        # the next tick's observation, and the plant's bounds on it
-        (theta, thd, q1, q1d, tip, p1, p2, y, torque, _, root, hinge, speed) = observe_chain(
-            qpos, qvel, theta_q, theta_v, flex_q, flex_v, seg, proj, w, wd, state[0], cyl[0],
-            length, moment, a, moment_k, root_k, root_c)
-        if not (hinge <= max_hinge and speed <= max_speed and warning[bad] == 0
-                and y_lo <= y <= y_hi and math.isfinite(p1 + p2 + qpos.sum() + qvel.sum())):
+        # the next tick's observation; a tick the plant's check may fail goes back to Python
+        obs = observe_chain(qpos, qvel, theta_q, theta_v, flex_q, flex_v, seg, proj, w, wd,
+                            state[0], cyl[0], length, moment, a, moment_k, root_k, root_c)
+        if not within_bounds(obs, warning[bad], max_hinge, max_speed, y_lo, y_hi):
             return k, clamped, frame
         k += 1
 
@@ -176,23 +196,15 @@ if HAVE_NUMBA:
                                    flex_v[b], seg[b], proj[b], w[b], wd[b], states[b][0],
                                    cyls[b][0], lengths[b], moment[b], a, moment_k[b],
                                    root_k[b], root_c[b])
-            total = 0.0
             for j in range(13):
                 out[b, j] = values[j]
-            for j in range(11):
-                total += values[j]
-            out[b, 13] = 1.0 if (values[11] <= max_hinge[b] and values[12] <= max_speed[b]
-                                 and warnings[b][bad[b]] == 0
-                                 and y_lo[b] <= values[7] <= y_hi[b]
-                                 and math.isfinite(total)) else 0.0
+            out[b, 13] = 1.0 if within_bounds(values, warnings[b][bad[b]], max_hinge[b],
+                                              max_speed[b], y_lo[b], y_hi[b]) else 0.0
             stop = 0.0
             for c in range(states[b].shape[0]):
                 stop += states[b][c, STOP_TIME]
             out[b, 14] = stop
-            t = t0[b]
-            for _ in range(n_steps[b]):
-                t += dt[b]
-            out[b, 15] = t
+            out[b, 15] = time_after(t0[b], dt[b], n_steps[b])
             e = values[0] - target[b]
             r = (values[4] - prev_tip[b]) * rate[b]
             out[b, 16] = wt * e * e + wv * r * r + wu * u[b] * u[b]

@@ -301,9 +301,6 @@ class HybridBackstepping(ModelBasedController):
         return design_hybrid(model, setup.theta_final, self.config,
                              control_rate=setup.params.sim.control_rate)
 
-    def _law(self, x: np.ndarray, meas: Observation) -> tuple[float, dict[str, float]]:
-        return spool_law(self.model, self.design, x, meas.p1, meas.p2)
-
     def reset(self, setup: Setup) -> None:
         super().reset(setup)
         self._pack = self._make_pack()

@@ -36,7 +36,6 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from mjflex.engine import step_batch
 from mjflex.gym.env import FlexBoomConfig, FlexBoomEnv
 from mjflex.interface import Observation
 
@@ -96,7 +95,6 @@ class FlexBoomVectorEnv(VectorEnv):
         self._terminations = np.zeros(num_envs, dtype=np.bool_)
         self._truncations = np.zeros(num_envs, dtype=np.bool_)
         self._autoreset = np.zeros(num_envs, dtype=np.bool_)
-        self._cache: dict = {}  # step_batch's packed batch, kept between ticks
         self._batch: Any = None  # the ObservedBatch of the live plants, kept between ticks
         self._lane = _Lane(num_envs)
         self._weights = np.array(first._w, dtype=float)
@@ -269,12 +267,11 @@ class FlexBoomVectorEnv(VectorEnv):
         return others
 
     def _serial_tick(self, live: list[int]) -> list[int]:
-        """The physics of one tick for the sub-envs ``live``, one after another, or in one
-        :func:`~mjflex.engine.step_batch` when ``parallel``: their clamped steps."""
+        """The physics of one tick for the sub-envs ``live``, one after another (``parallel``
+        off, one crane, or a plant without the compiled engine): their clamped steps."""
         steppers = [self.envs[i].plant.stepper for i in live]
-        steps = [self.envs[i]._n_steps for i in live]
-        return (step_batch(steppers, steps, self._cache) if self.parallel else
-                [s.steps(n, s.spool) for s, n in zip(steppers, steps, strict=True)])
+        return [s.steps(self.envs[i]._n_steps, s.spool)
+                for i, s in zip(live, steppers, strict=True)]
 
     def _add_reset_info(self, infos: dict, info: dict, i: int, times: np.ndarray) -> dict:
         times[i] = info["t"]
