@@ -179,3 +179,29 @@ def test_a_new_target_does_not_rewrite_the_old_observer_design():
     ctrl.set_target(DEG(45))
     np.testing.assert_array_equal(design.gain, before)
     np.testing.assert_array_equal(ctrl.observer.gain, ctrl.observer.design.gain)
+
+
+def test_threads_report_each_result_as_it_finishes():
+    # what finished before an error (or an interrupt) has been handed on already: a sweep
+    # keeps those points
+    import threading
+
+    from mjflex.rollout import run_on_threads
+
+    two_done = threading.Event()
+    seen = []
+
+    def on_done(i, result):
+        seen.append((i, result))
+        if len(seen) == 2:
+            two_done.set()
+
+    def work(item, stop):
+        if item == 2:
+            assert two_done.wait(timeout=30.0)
+            raise RuntimeError("the third fails")
+        return 10 * item
+
+    with pytest.raises(RuntimeError, match="third"):
+        run_on_threads(work, [0, 1, 2], 2, on_done)
+    assert sorted(seen) == [(0, 0), (1, 10)]

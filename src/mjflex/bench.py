@@ -50,7 +50,9 @@ def benchmark(spec: RunSpec, repeats: int = 3) -> dict[str, Any]:
         closed = min(closed, results[-1].trajectory.wall_time_s)
     out: dict[str, Any] = {
         "controller": spec.controller,
-        "compiled": results[0].trajectory.meta.get("compiled"),
+        "preset": spec.preset,
+        "compiled": results[0].trajectory.meta.get("compiled"),  # the plant's physics loop
+        "tick_loop": results[0].trajectory.meta.get("tick_loop"),  # the controller's too
         "duration_s": spec.duration,
         "steps": steps,
         "closed_loop_s": closed,

@@ -844,7 +844,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     _check_size(params, args.duration, "--duration")
     try:
         res = benchmark(RunSpec(params=params, controller=args.controller,
-                                duration=args.duration,
+                                duration=args.duration, preset=preset_name(args),
                                 compiled=False if args.reference else None),
                         repeats=args.repeats)
     except ValueError as exc:

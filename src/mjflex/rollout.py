@@ -18,7 +18,7 @@ import os
 import threading
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -284,7 +284,8 @@ class _Run:
             cavitation_time_s=float(plant.cavitation_time), failure=self.failure,
             meta={"frames": {"t": t.copy(), "boom": boom.copy(), "pin": pin.copy(),
                              "base": self.base},
-                  "compiled": bool(getattr(plant, "compiled", False)), "batch": batch,
+                  "compiled": bool(getattr(plant, "compiled", False)),
+                  "tick_loop": self.compiled, "batch": batch,
                   "failure_kind": self.failure_kind,
                   "end_stop_time_s": float(getattr(plant, "end_stop_time", 0.0)),
                   "hydraulic_energy_j": float(getattr(plant, "hydraulic_energy", 0.0))},
@@ -310,16 +311,23 @@ def _threads() -> int:
 
 
 def run_on_threads(fn: Callable[[Any, threading.Event], Any], items: Sequence[Any],
-                   threads: int) -> list[Any]:
-    """``fn(item, stop)`` for every item on ``threads`` threads, results in input order. If
-    the caller is interrupted or one call raises, ``stop`` is set (the other calls abandon
-    their runs at their next chunk: :class:`RunCancelled`), the queued ones are dropped and the
-    exception propagates at once, without waiting for the rest."""
+                   threads: int, on_done: Callable[[int, Any], None] | None = None) -> list[Any]:
+    """``fn(item, stop)`` for every item on ``threads`` threads, results in input order;
+    ``on_done(index, result)`` is called in the calling thread as each one finishes (so a
+    caller keeps what finished before an interrupt). If the caller is interrupted or one call
+    (or ``on_done``) raises, ``stop`` is set (the other calls abandon their runs at their next
+    chunk: :class:`RunCancelled`), the queued ones are dropped and the exception propagates at
+    once, without waiting for the rest."""
     stop = threading.Event()
     pool = ThreadPoolExecutor(threads)
+    out: list[Any] = [None] * len(items)
     try:
-        futures = [pool.submit(fn, item, stop) for item in items]
-        out = [f.result() for f in futures]
+        futures = {pool.submit(fn, item, stop): i for i, item in enumerate(items)}
+        for fut in as_completed(futures):
+            i = futures[fut]
+            out[i] = fut.result()
+            if on_done is not None:
+                on_done(i, out[i])
     except BaseException:
         pool.shutdown(wait=False, cancel_futures=True)  # the queued ones first, then the rest
         stop.set()

@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -191,17 +192,20 @@ def _guarded(spec: RunSpec, stop: Any = None) -> RunResult | str:
         return f"{type(exc).__name__}: {exc}"
 
 
-def run_batch(specs: list[RunSpec]) -> list[RunResult | str]:
+def run_batch(specs: list[RunSpec],
+              on_result: Callable[[int, RunResult | str], None] | None = None,
+              ) -> list[RunResult | str]:
     """:func:`run` for many specs at once; a spec that cannot be set up or run gives the text
     of its exception instead, without stopping the others. Specs that run in the compiled tick
     loop, which releases the GIL, run whole (set-up, rollout, metrics) on numba's thread count
-    of threads; the others in lockstep (:func:`~mjflex.rollout.rollout_many`: their physics
-    steps together on all cores)."""
+    of threads, ``on_result(index, result)`` called as each finishes; the others in lockstep
+    (:func:`~mjflex.rollout.rollout_many`: their physics steps together on all cores),
+    ``on_result`` called for each at the end."""
     from mjflex.rollout import _threads, run_on_threads
 
     threads = min(len(specs), _threads())
     if threads > 1 and all(_threaded(s) for s in specs):
-        return run_on_threads(_guarded, specs, threads)
+        return run_on_threads(_guarded, specs, threads, on_result)
     out: list[RunResult | str] = [""] * len(specs)
     tasks, where = [], []
     for i, spec in enumerate(specs):
@@ -224,6 +228,9 @@ def run_batch(specs: list[RunSpec]) -> list[RunResult | str]:
         for traj, i in zip(trajs, where, strict=True):
             if traj is not None:
                 out[i] = RunResult(specs[i], traj, _metrics(specs[i], traj))
+    if on_result is not None:
+        for i, res in enumerate(out):
+            on_result(i, res)
     return out
 
 

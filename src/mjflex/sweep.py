@@ -277,14 +277,15 @@ def _run_batches(specs: list[RunSpec], workers: int, fn: Callable[[RunSpec], Any
     numba.set_num_threads(min(workers, numba.config.NUMBA_NUM_THREADS))
     try:
         for start in range(0, len(specs), size):
-            chunk = specs[start:start + size]
-            for j, res in enumerate(run_batch(chunk)):
-                i = start + j
+            def done(j: int, res: Any, start: int = start) -> None:
+                i = start + j  # a point's result is kept (and reported) as soon as it is in
                 if fn is run_one_record:
                     res = failed_record(specs[i], res) if isinstance(res, str) else record(res)
                 results[i] = res
                 if on_result:
                     on_result(i, res)
+
+            run_batch(specs[start:start + size], done)
     finally:
         numba.set_num_threads(previous)
     return results
