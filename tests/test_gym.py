@@ -266,7 +266,7 @@ def test_bad_configuration_and_actions_are_refused():
     with pytest.raises(RuntimeError, match="call reset"):
         env.step(np.array([0.0]))
     env.reset(seed=0)
-    with pytest.raises(ValueError, match="action must be finite"):
+    with pytest.raises(ValueError, match=r"action must be \[u\]: an array of shape \(1,\).* nan"):
         env.step(np.array([np.nan]))
     env.step(np.array([7.0]))  # clipped to the valve's travel
     assert env.plant.stepper.spool[0] == env.params.hydraulics.spool_max
@@ -434,8 +434,9 @@ else:
 """
 
 
-@pytest.mark.parametrize("gl", ["", "egl", "osmesa"])
+@pytest.mark.parametrize("gl", ["egl", "osmesa"])
 def test_render_or_a_clear_error(gl):
+    # MUJOCO_GL named: MuJoCo's backend or its error (unset, headless: test_gym_headless.py)
     res = _python(_RENDER, MUJOCO_GL=gl)
     out = res.stdout
     assert res.returncode == 0, res.stderr[-2000:]
@@ -444,9 +445,7 @@ def test_render_or_a_clear_error(gl):
         assert int(out.split()[5]) > 50, out  # the boom is in the picture
     else:
         assert out.startswith("ERROR render_mode='rgb_array' needs an OpenGL context"), out
-        assert f"MUJOCO_GL={gl or 'unset'}" in out and "MUJOCO_GL=egl" in out
-    if not gl and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        assert out.startswith("ERROR")  # no display, no GL backend named: the error path
+        assert f"MUJOCO_GL={gl}" in out and "MUJOCO_GL=egl" in out
 
 
 def test_a_failed_simulation_terminates_with_its_message():

@@ -11,8 +11,10 @@ Observation (a ``Box`` of ``config.dtype``, default float64, SI units)::
 w in ±boom length, P1 and P2 in ±1e10 Pa (far beyond any pressure of a run that does not
 diverge; the cavitation clamp keeps them at or above tank pressure by default).
 
-Action: ``[u]``, u in [-1, 1], the spool command u·spool_max held over the tick (zero-order hold;
-values outside are clipped, a non-finite one is refused).
+Action: ``[u]`` (shape (1,)), u in [-1, 1], the spool command u·spool_max held over the tick
+(zero-order hold). A finite u outside [-1, 1] is clipped to it (the valve's travel); a scalar,
+another shape, a non-number (string, bool) or a non-finite u is refused with a ``ValueError``
+naming the expected shape and range.
 
 Reward per tick, from the plant's true state at the tick's end (dimensionless)::
 
@@ -35,6 +37,12 @@ identification; n = identify_window · control_rate with the sensors on, else 1)
 episode's :class:`~mjflex.params.Params`, its ``seed`` the sensor seed), ``preset``,
 ``theta0``, ``timeline``, ``duration``, ``payload``, ``beta_e``. Step info: ``t`` (the plant's
 time [s]), and at the episode's end ``end_stop_time`` [s] (and ``failure``).
+
+Rendering (``render_mode="rgb_array"``): ``mujoco.Renderer`` with MuJoCo's GL backend
+(``MUJOCO_GL``); on Linux with ``MUJOCO_GL`` unset and no display, EGL, else OSMesa, found by
+the env (:mod:`mjflex.gym._gl`), a :class:`RenderError` saying what was tried only when none
+works. Pickling and ``copy.deepcopy`` work at any point (the plant is rebuilt and given its
+state: :meth:`FlexBoomEnv.__getstate__`); the copy steps on bit for bit as the original.
 """
 
 from __future__ import annotations
@@ -42,6 +50,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import reprlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -52,6 +61,7 @@ import numpy as np
 from gymnasium import spaces
 
 from mjflex._text import suggest
+from mjflex.gym._gl import RenderError, make_renderer
 from mjflex.hydraulics.stepper import STOP_TIME
 from mjflex.interface import Observation, SimulationError, StrokeError, check_in_stroke
 from mjflex.params import ParamError, Params
@@ -70,10 +80,6 @@ EPISODE_FIELDS = ("preset", "payload", "beta_e", "theta0", "theta_target", "dura
                   "scenario", "randomize", "overrides")
 _DEFAULTS = {"theta0": math.radians(30.0), "theta_target": math.radians(60.0), "duration": 5.0}
 _FRAME_RATE = 50.0  # Hz: boom frames kept for a recording's 3-D view
-
-
-class RenderError(RuntimeError):
-    """No OpenGL context can be made for ``render_mode="rgb_array"`` (the message says how)."""
 
 
 @dataclass(frozen=True)
@@ -318,12 +324,7 @@ class FlexBoomEnv(gymnasium.Env):
     def _begin(self, action: Any) -> None:
         if self._done:
             raise RuntimeError("the episode is over (or never began): call reset() first")
-        try:
-            u = float(action[0])
-        except (TypeError, IndexError):
-            u = float(action)
-        if not math.isfinite(u):
-            raise ValueError(f"action must be finite, got {u}")
+        u = _action_value(action)
         u = 1.0 if u > 1.0 else -1.0 if u < -1.0 else u
         self._u = u
         actions = self._actions.get(self._k)
@@ -435,9 +436,67 @@ class FlexBoomEnv(gymnasium.Env):
                   "hydraulic_energy_j": plant.hydraulic_energy},
             timeline=ep.timeline)
 
+    # --- pickling: the plant is rebuilt (MjModel/MjData views, compiled addresses) ------------
+    def __getstate__(self) -> dict[str, Any]:
+        """The env's state for ``pickle`` and ``copy.deepcopy``: its own attributes, and in place
+        of the plant (MjModel, MjData and a compiled stepper holding views and addresses into
+        them) what rebuilds it: its parameters, its state vector
+        (:meth:`~mjflex.mujoco_plant.MujocoPlant.get_state`), MuJoCo's integration state
+        (``mj_getState`` of ``mjSTATE_INTEGRATION``: warm start, ctrl, applied forces), the
+        payload, the hold spool and the command held. The renderer and the cache of other
+        episodes' plants are not kept."""
+        state = self.__dict__.copy()
+        plant = state.pop("plant")
+        for name in ("_plants", "_renderer", "_stop_time"):
+            state.pop(name, None)
+        if plant is not None:
+            import mujoco
+
+            m, d = plant.model, plant.data
+            kind = int(mujoco.mjtState.mjSTATE_INTEGRATION)
+            physics = np.empty(mujoco.mj_stateSize(m, kind))
+            mujoco.mj_getState(m, d, physics, kind)
+            state["_plant_state"] = {
+                "params": plant.params, "state": plant.get_state(), "physics": physics,
+                "payload": float(m.body_mass[plant.index.payload]),
+                "hold_spool": plant.hold_spool, "spool": plant.stepper.spool.copy()}
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`__getstate__`'s state: the plant is built anew (``config.compiled``),
+        reset to the episode's start, then given the saved state; the env steps on from there
+        as the original would (bit for bit, tested)."""
+        state = dict(state)
+        saved = state.pop("_plant_state", None)
+        self.__dict__.update(state)
+        self.plant, self._plants, self._renderer = None, {}, None
+        if saved is None:
+            return
+        import mujoco
+
+        plant = self.plant = self._plant_for(saved["params"])
+        plant.reset(self._episode.theta0)  # the reset's bookkeeping (moment index, masses)
+        plant.set_payload(saved["payload"])
+        plant.set_state(saved["state"])
+        mujoco.mj_setState(plant.model, plant.data, saved["physics"],
+                           int(mujoco.mjtState.mjSTATE_INTEGRATION))
+        plant.hold_spool = saved["hold_spool"]
+        plant.stepper.spool[:] = saved["spool"]
+        self._stop_time = plant.hydraulic_state[:, STOP_TIME]
+
     # --- rendering ------------------------------------------------------------------------------
-    def render(self):
-        """An (H, W, 3) uint8 frame of the boom (``render_mode="rgb_array"``), else None."""
+    def render(self) -> np.ndarray | None:
+        """An (H, W, 3) uint8 frame of the boom (``render_mode="rgb_array"``), else None.
+
+        The GL context is MuJoCo's (``MUJOCO_GL``); on Linux with ``MUJOCO_GL`` unset and no
+        display, EGL, else OSMesa, without being asked (:mod:`mjflex.gym._gl`).
+
+        Raises
+        ------
+        RenderError
+            No OpenGL context could be made (the message says what was tried and why each
+            failed).
+        """
         if self.render_mode is None:
             gymnasium.logger.warn("render() called with render_mode=None: nothing to render")
             return None
@@ -449,16 +508,7 @@ class FlexBoomEnv(gymnasium.Env):
         if self._renderer is None or self._renderer[0] is not model:
             self.close_renderer()
             height, width = self.config.render_size
-            try:
-                renderer = mujoco.Renderer(model, height, width)
-            except Exception as exc:  # noqa: BLE001 - MuJoCo/PyOpenGL raise several kinds
-                gl = os.environ.get("MUJOCO_GL") or "unset"
-                raise RenderError(
-                    f"render_mode='rgb_array' needs an OpenGL context and none could be made "
-                    f"(MUJOCO_GL={gl}: {type(exc).__name__}: {exc}). Headless, set "
-                    f"MUJOCO_GL=egl (GPU or Mesa EGL) or MUJOCO_GL=osmesa (software, needs "
-                    f"libOSMesa) before mujoco is imported; with a display, MUJOCO_GL=glfw"
-                ) from exc
+            renderer = make_renderer(model, height, width)
             camera = mujoco.MjvCamera()
             camera.lookat[:] = (3.5, 0.0, 4.5)
             camera.distance, camera.azimuth, camera.elevation = 18.0, 90.0, -5.0
@@ -475,6 +525,47 @@ class FlexBoomEnv(gymnasium.Env):
     def close(self) -> None:
         self.close_renderer()
         super().close()
+
+
+_ACTION_RULE = ("action must be [u]: an array of shape (1,) holding one finite number u in "
+                "[-1, 1] (a finite u outside is clipped to it)")
+
+
+def _action_value(action: Any) -> float:
+    """u of an action ``[u]`` (not yet clipped to [-1, 1]).
+
+    Parameters
+    ----------
+    action : array_like
+        Shape (1,), integer or floating; a finite value.
+
+    Returns
+    -------
+    float
+        u.
+
+    Raises
+    ------
+    ValueError
+        A scalar, another shape, something not a number (a string, a bool, None) or a
+        non-finite value, with :data:`_ACTION_RULE` and what was given.
+    """
+    if isinstance(action, np.ndarray) and action.shape == (1,) and action.dtype.kind == "f":
+        u = float(action[0])  # the usual case, fast
+    else:
+        try:
+            arr = None if isinstance(action, (str, bytes)) else np.asarray(action)
+        except (TypeError, ValueError):  # ragged nesting and the like
+            arr = None
+        if arr is None or arr.dtype.kind not in "iuf":
+            raise ValueError(f"{_ACTION_RULE}; got {type(action).__name__} "
+                             f"{reprlib.repr(action)}")
+        if arr.shape != (1,):
+            raise ValueError(f"{_ACTION_RULE}; got shape {arr.shape} ({reprlib.repr(action)})")
+        u = float(arr[0])
+    if not math.isfinite(u):
+        raise ValueError(f"{_ACTION_RULE}; got {u}")
+    return u
 
 
 def _reading(meas: Observation) -> tuple[float, float, float, float]:

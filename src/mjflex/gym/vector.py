@@ -19,6 +19,12 @@ ignores its action and returns its reset observation with reward 0 and both flag
 ``reset(options={"reset_mask": mask})``) work as in ``SyncVectorEnv``. ``reset(seed=s)`` seeds
 sub-env i with s + i, and ``options`` go to every sub-env, as ``SyncVectorEnv`` does.
 
+Actions: a (num_envs, 1) array of numbers, row i sub-env i's ``[u]`` (clipped to [-1, 1]). Another
+shape or something not numbers raises ``ValueError`` before anything steps; a non-finite row is
+refused by its sub-env in index order, as ``SyncVectorEnv`` does (the sub-envs before it have
+stepped). The env pickles and deep-copies (the compiled batch is rebuilt at the next step) and
+the copy steps on bit for bit.
+
 ``parallel=False`` steps the plants one after another on the calling thread instead (each
 plant's compiled stepper; same rows). The parallel region opens once per tick: numba's OpenMP
 workers sleep between ticks by default and waking them costs tens of µs a tick on this VM;
@@ -30,6 +36,7 @@ waiting for a descheduled worker costs milliseconds (``benchmarks/bench_gym.py``
 from __future__ import annotations
 
 import math
+import reprlib
 from typing import Any
 
 import numpy as np
@@ -125,7 +132,7 @@ class FlexBoomVectorEnv(VectorEnv):
         return self._obs.copy(), infos
 
     def step(self, actions: Any):
-        actions = np.asarray(actions, dtype=float).reshape(self.num_envs, -1)
+        actions = self._actions(actions)
         envs, mode, lane = self.envs, self.autoreset_mode, self._lane
         infos: dict[str, Any] = {}
         times = np.full(self.num_envs, np.nan)  # info["t"]: each sub-env's plant time [s]
@@ -177,6 +184,40 @@ class FlexBoomVectorEnv(VectorEnv):
         self._autoreset = done if mode is not AutoresetMode.SAME_STEP else np.zeros_like(done)
         return (self._obs.copy(), self._rewards.copy(), self._terminations.copy(),
                 self._truncations.copy(), infos)
+
+    def _actions(self, actions: Any) -> np.ndarray:
+        """The batch as a float (num_envs, 1) array; ValueError, before anything steps, for
+        another shape or something not numbers (a row's non-finite value is refused by its
+        sub-env, in index order, as SyncVectorEnv does)."""
+        n = self.num_envs
+        if (isinstance(actions, np.ndarray) and actions.shape == (n, 1)
+                and actions.dtype.kind == "f"):
+            return actions.astype(float, copy=False)
+        try:
+            arr = None if isinstance(actions, (str, bytes)) else np.asarray(actions)
+        except (TypeError, ValueError):  # ragged nesting and the like
+            arr = None
+        rule = (f"actions must be an array of shape ({n}, 1): one [u] per sub-env, u a finite "
+                f"number in [-1, 1] (a finite u outside is clipped to it)")
+        if arr is None or arr.dtype.kind not in "iuf":
+            raise ValueError(f"{rule}; got {type(actions).__name__} {reprlib.repr(actions)}")
+        if arr.shape != (n, 1):
+            raise ValueError(f"{rule}; got shape {arr.shape} ({reprlib.repr(actions)})")
+        return arr.astype(float)
+
+    # --- pickling: the compiled batch is rebuilt at the next step -----------------------------
+    def __getstate__(self) -> dict[str, Any]:
+        """The state for ``pickle`` and ``copy.deepcopy``: the sub-envs (each pickles as
+        :meth:`FlexBoomEnv.__getstate__ <mjflex.gym.FlexBoomEnv.__getstate__>` says), the lane
+        and the batch's own arrays; the compiled :class:`~mjflex.tick_loop.ObservedBatch`
+        (addresses into the plants) is left out and made again by the next step."""
+        state = self.__dict__.copy()
+        state["_batch"] = None
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`__getstate__`'s state (steps on bit for bit, tested)."""
+        self.__dict__.update(state)
 
     # --- the lane: plain ticks booked on arrays ----------------------------------------------
     def _batched(self) -> bool:
