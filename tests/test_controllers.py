@@ -1,6 +1,16 @@
 """Controllers on the analytic one-mode plant (the paper's own model): 30° -> 60°, 5 s, P_s as
-printed. Each tolerance below is the acceptance of issue 4; the measured value is in the
-comment next to it."""
+printed.
+
+The closed-loop runs are checked twice: against issue 4's acceptance (the paper's claims, e.g.
+settling < 1.5 s) and against the value measured here, within a margin over the measured
+spread (:data:`MEASURED`). The spread: every parameter the run depends on (payload, β_e, EI,
+θ0) moved by 1e-9 relative (the level at which floats differ between machines and library
+versions) changed no settling time and no reversal count and an overshoot by <= 1e-7 points;
+moved by 1 % (nearby parameters) the settling times by <= 18 ms (mp0, EI), the overshoots by
+<= 0.6 points (mp600, payload), the reversal counts not at all. Margins: ±0.05 s settling
+(2.8x the 1 % spread), ±1 point overshoot (1.7x it), ±0.2 reversals/s (one reversal in 5 s;
+the counts never moved). A settling time also has a physical floor: the fully open valve's
+time to the band's edge (:func:`_fastest`, 0.07-0.11 s here), which no controller beats."""
 
 import math
 import re
@@ -171,6 +181,34 @@ CASES = {
     "beta1e9": ({"beta_e": 1e9}, CASE_A),
     "beta2e9": ({"beta_e": 2e9}, CASE_A),
 }
+# measured (settling [s], overshoot [%], spool reversals [1/s]); spread and margins: the module
+# docstring
+MEASURED = {
+    "A": (1.168, 5.43, 0.4), "B": (0.685, 1.93, 0.4), "mp0": (1.465, 2.07, 1.2),
+    "mp600": (1.752, 11.96, 0.4), "beta1e9": (1.169, 7.02, 0.4), "beta2e9": (1.171, 4.75, 0.4),
+    "direct-A": (1.163, 5.50, 0.8), "direct-mp0": (1.371, 2.85, 1.2),
+    "direct-mp600": (1.728, 10.23, 0.8),
+}
+SETTLING_MARGIN, OVERSHOOT_MARGIN, REVERSAL_MARGIN = 0.05, 1.0, 0.21
+
+
+def _fastest(over: dict) -> float:
+    """The fully open valve's time from rest at 30° to the 2 % band's edge (59.4°) on the
+    analytic plant (mjflex.simulate.min_move_time): a lower bound of any settling time."""
+    from mjflex.simulate import min_move_time
+
+    edge = THF - 0.02 * (THF - TH0)
+    return min_move_time(Params().replace(**over), "analytic", TH0, edge, 2.0)
+
+
+def _as_measured(m, key, over):
+    """Settling within its margin of the measured value and above the physical floor;
+    overshoot and reversals within theirs."""
+    ts, overshoot, reversals = MEASURED[key]
+    assert m["settling_time_s"] is not None
+    assert _fastest(over) < m["settling_time_s"] == pytest.approx(ts, abs=SETTLING_MARGIN)
+    assert m["overshoot_pct"] == pytest.approx(overshoot, abs=OVERSHOOT_MARGIN)
+    assert m["spool_reversals_per_s"] == pytest.approx(reversals, abs=REVERSAL_MARGIN)
 
 
 @pytest.fixture(scope="module")
@@ -186,29 +224,37 @@ def hybrid_runs():
 
 def test_case_a_nominal(hybrid_runs):
     _, m, _ = hybrid_runs["A"]
-    assert m["settling_time_s"] < 1.5  # measured 1.17 s
-    assert m["overshoot_pct"] < 8.0  # measured 5.4 %
+    assert m["settling_time_s"] < 1.5 and m["overshoot_pct"] < 8.0  # issue 4
+    _as_measured(m, "A", {})  # 1.168 s, 5.43 %
 
 
 def test_case_b_is_faster_with_more_torque(hybrid_runs):
     _, ma, _ = hybrid_runs["A"]
     _, mb, _ = hybrid_runs["B"]
-    assert mb["settling_time_s"] < 0.9  # measured 0.69 s
+    assert mb["settling_time_s"] < 0.9  # issue 4
+    _as_measured(mb, "B", {})  # 0.685 s, 1.93 %
     assert mb["settling_time_s"] < ma["settling_time_s"]
-    assert mb["peak_torque_nm"] > ma["peak_torque_nm"]  # measured 474 vs 332 kN·m
+    # measured 474 vs 332 kN·m; the 1 % spread of each is <= 0.9 % (θ0), so 3 %
+    assert mb["peak_torque_nm"] == pytest.approx(474.2e3, rel=0.03)
+    assert ma["peak_torque_nm"] == pytest.approx(332.5e3, rel=0.03)
 
 
 @pytest.mark.parametrize("name", ["mp0", "mp600", "beta1e9", "beta2e9"])
 def test_robust_to_payload_and_bulk_modulus(hybrid_runs, name):
-    # measured: mp0 1.47 s, mp600 1.75 s, β 1e9 1.17 s, β 2e9 1.17 s
+    # issue 4: settles within 3 s; measured: mp0 1.465 s, mp600 1.752 s, β 1e9 1.169 s,
+    # β 2e9 1.171 s
     _, m, _ = hybrid_runs[name]
     assert m["settling_time_s"] is not None and m["settling_time_s"] < 3.0
+    _as_measured(m, name, CASES[name][0])
 
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_no_spool_chatter(hybrid_runs, name):
-    # measured <= 1.2 reversals/s for every case
-    assert hybrid_runs[name][1]["spool_reversals_per_s"] <= 5.0
+    # issue 4's "no chatter" is <= 5 reversals/s; measured 0.4/s (2 in 5 s) for every case
+    # but mp0's 1.2/s (6), unchanged by 1 % of any parameter: within one reversal of that
+    rev = hybrid_runs[name][1]["spool_reversals_per_s"]
+    assert rev <= 5.0
+    assert rev == pytest.approx(MEASURED[name][2], abs=REVERSAL_MARGIN)
 
 
 def test_lyapunov_function_decreases_outside_the_residual_set(hybrid_runs):
@@ -310,17 +356,24 @@ def test_direct_smc_with_equivalent_control_settles(name):
     traj = rollout(AnalyticPlant(Params().replace(**over)), DirectSlidingMode(poles), theta0=TH0,
                    theta_final=THF, duration=5.0)
     m = compute_metrics(traj)
-    # measured: A 1.16 s, mp0 1.37 s, mp600 1.73 s; reversals <= 1.2/s
+    # measured: A 1.163 s, mp0 1.371 s, mp600 1.728 s; reversals 0.8, 1.2, 0.8/s. Spread as
+    # the hybrid's: 1e-9 changes nothing; 1 % of a parameter <= 6 ms, <= 0.16 points
     assert m["settling_time_s"] is not None and m["settling_time_s"] < 2.5
     assert m["spool_reversals_per_s"] <= 5.0
+    _as_measured(m, f"direct-{name}", over)
 
 
 def test_direct_smc_switching_alone_does_not_settle():
-    # ERRATA: without the equivalent control the relative-degree problem shows (4.1° short).
+    """ERRATA: without the equivalent control the relative-degree problem shows: 4.12° short
+    after 5 s (measured -4.115°; 1 % of payload, β_e, EI or θ0 moves it by <= 0.17°, 1e-9 by
+    2e-8°), so -4.1 ± 0.5°; and it chatters: 6.0 reversals/s (1 %: 5.6-6.8/s), which the
+    hybrid law's 0.4/s does not."""
     traj = rollout(AnalyticPlant(Params()), DirectSlidingMode(equivalent_control=False),
                    theta0=TH0, theta_final=THF, duration=5.0)
     m = compute_metrics(traj)
-    assert m["settling_time_s"] is None and m["final_error_deg"] < -1.0
+    assert m["settling_time_s"] is None
+    assert m["final_error_deg"] == pytest.approx(-4.1, abs=0.5)
+    assert m["spool_reversals_per_s"] == pytest.approx(6.0, abs=1.0)
 
 
 def test_surface_numerator_is_ss2tf_bit_for_bit():
