@@ -4,15 +4,15 @@ calibration. MuJoCo plant, N = 10, default damping, P_s as printed, case A, 30°
 Closed-loop runs are checked against issue 5's acceptance limits and against the value measured
 here within a margin over the measured spread. The spread: payload, β_e, EI and θ0 moved by 1e-9
 relative (the level at which floats differ between machines and library versions) changed no
-settling time and no reversal count, an overshoot by <= 2e-6 points, a final error by <= 2e-9°;
+settling time and no reversal count, an overshoot by <= 3e-6 points, a final error by <= 2e-9°;
 moved by 1 % (nearby parameters) the settling times by <= 10 ms, the overshoots by <= 0.3 points,
 the final errors by <= 8e-4°, the residual vibration by <= 4 %, the reversal counts not at all --
 except at the corner m_p 0 / β_e 1e9, whose tip comes back to 0.999 of the band's edge at 2.21 s:
-there 1 % of β_e, EI or θ0 turns 1.84 s into 2.24 s (1e-9 moves that peak by ~1e-8, 1e5 times
-less than its margin). Margins (:data:`MARGIN`): ±0.05 s settling, ±0.5 point overshoot, ±0.002°
-final error, ±0.2 reversals/s (one in 5 s), ±20 % residual vibration. A settling time also has a
-physical floor: the fully open valve's time to the band's edge on the same plant
-(:func:`_fastest`, 0.07-0.11 s), which no controller beats."""
+there 1 % of β_e, EI or θ0 turns 1.84 s into 2.22-2.25 s (1e-9 moves that peak by <= 5e-11 of
+the band, 2e7 times less than its 9.6e-4 margin). Margins (:data:`MARGIN`): ±0.05 s settling,
+±0.5 point overshoot, ±0.002° final error, ±0.2 reversals/s (one in 5 s), ±20 % residual
+vibration. A settling time also has a physical floor: the fully open valve's time to the band's
+edge on the same plant (:func:`_fastest`, 0.07-0.11 s), which no controller beats."""
 
 import math
 
@@ -78,9 +78,9 @@ def _as_measured(res, **measured):
 def test_payload_identified_from_the_chain_holding_pressures(payload):
     """The one-mode torque balance against the N = 10 chain's pressures at rest. The error is
     the one-mode shape's sag moment against the chain's: measured +1.1e-3 kg at 0 kg to
-    -8.9e-3 kg at 600 kg at 30° (13 payloads), growing to -1.2e-2 kg at 60°; 1e-9 of the
-    payload moves it by 6e-7 kg. Tolerance 0.02 kg: 1.6x the largest over 0-600 kg and
-    30-60°."""
+    -8.9e-3 kg at 600 kg at 30° (13 payloads), growing to -1.2e-2 kg at 60°; the estimate
+    follows a 1e-9 change of the payload (6e-7 kg at 600 kg). Tolerance 0.02 kg: 1.6x the
+    largest error over 0-600 kg and 30-60°."""
     p = Params().replace(payload=payload)
     obs = MujocoPlant(p).reset(TH0)
     arm = ArmModel.from_params(p.replace(payload=400.0))

@@ -366,7 +366,7 @@ def test_direct_smc_with_equivalent_control_settles(name):
 def test_direct_smc_switching_alone_does_not_settle():
     """ERRATA: without the equivalent control the relative-degree problem shows: 4.12° short
     after 5 s (measured -4.115°; 1 % of payload, β_e, EI or θ0 moves it by <= 0.17°, 1e-9 by
-    2e-8°), so -4.1 ± 0.5°; and it chatters: 6.0 reversals/s (1 %: 5.6-6.8/s), which the
+    <= 9e-8°), so -4.1 ± 0.5°; and it chatters: 6.0 reversals/s (1 %: 5.6-6.8/s), which the
     hybrid law's 0.4/s does not."""
     traj = rollout(AnalyticPlant(Params()), DirectSlidingMode(equivalent_control=False),
                    theta0=TH0, theta_final=THF, duration=5.0)

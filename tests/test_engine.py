@@ -187,10 +187,11 @@ def test_the_compiled_physics_loop_releases_the_gil():
     """engine.run_steps runs ~0.4 s of physics on a worker thread while this thread counts:
     with the GIL released this thread keeps running through the call; with it held it could
     not run at all. The probe is checked on a compiled loop that holds the GIL (numba without
-    nogil): 0 slices. Measured: the engine's call 0.6-0.75 s with this thread running in 28-34
-    of its 36 middle 10 ms slices on an idle 2-core machine, 11-13 of 30 with two busy
-    processes beside it; the GIL-holding loop 0 of 12-21 every time. Asserted: >= 10 % of the
-    slices for the engine (so a loaded machine passes), exactly 0 for the held GIL."""
+    nogil): 0 slices. Measured on 2 cores: this thread ran in 28-34 of the engine call's 36
+    middle 10 ms slices at a load average of ~3.5, in 11-13 of 30 with two more busy processes,
+    in 35-38 of 39-53 at a load average of 6.7; the GIL-holding loop: 0 of 12-21 every time,
+    and run_steps compiled without nogil fails this test (0 slices). Asserted: >= 10 % of the
+    slices for the engine (a loaded machine passes), exactly 0 for the held GIL."""
     import numba
 
     @numba.njit(nogil=False)

@@ -139,12 +139,12 @@ def test_reproduce_at_the_papers_5_s_gives_the_readmes_verdicts_and_numbers(tmp_
 
     The numbers are README's, measured. Their spread: payload, β_e, EI and θ0 moved by 1e-9
     relative changed no settling time, no reversal count and no verdict, an overshoot by
-    <= 2e-6 points; moved by 1 %, the verdicts stayed the same (all 9 variants), the settling
+    <= 3e-6 points; moved by 1 %, the verdicts stayed the same (all 8 variants), the settling
     times moved by <= 18 ms (except the grid's m_p 0 / β_e 1e9 corner, which grazes its band
-    at 2.21 s: 1.84 -> 2.24 s; tests/test_closed_loop_mujoco.py), the overshoots by <= 0.6
-    points, the reversals by <= 0.4/s (direct m_p 600 on the chain, else 0), the 5th second's
-    tip swing by <= 1.8 %, the peak torques by <= 1.1 % (m_p 400). Margins: ±0.05 s, ±1 point,
-    ±0.41/s (two reversals in 5 s), 5 % and 3 %."""
+    at 2.21 s: 1.84 -> 2.22-2.25 s; tests/test_closed_loop_mujoco.py), the overshoots by
+    <= 0.6 points, the reversals by <= 0.4/s (direct m_p 600 on the chain, else 0), the 5th
+    second's tip swing by <= 1.8 %, the peak torques of cases A and B by <= 0.9 %. Margins:
+    ±0.05 s, ±1 point, ±0.41/s (two reversals in 5 s), 5 % and 3 %."""
     from mjflex.reproduce import reproduce
 
     summary = reproduce(tmp_path, workers=2, duration=5.0, progress=lambda _: None)
