@@ -24,11 +24,6 @@ needs_engine = pytest.mark.skipif(not engine.available(), reason="compiled engin
 SIGNALS = ("theta", "theta_dot", "q1", "tip_deflection", "spool", "p1", "p2", "torque")
 
 
-def _open_loop(params, compiled, duration=1.0, spool=None):
-    return rollout(MujocoPlant(params, compiled=compiled), OpenLoopStep(spool=spool),
-                   theta0=math.radians(30), theta_final=math.radians(60), duration=duration)
-
-
 # The plain-Python reference runs in a subprocess with MJFLEX_NO_JIT=1: there every @jit
 # function (the chamber stepper, valve, friction, stops, observation, controller laws) is its
 # plain-Python body, and the MuJoCo loop is PythonStepper's. In this process (numba on) the
@@ -102,7 +97,7 @@ def test_compiled_closed_loop_is_bit_identical_to_the_plain_python_reference(ref
     # the default closed loop (observer, identification) over 1.5 s in the compiled tick loop
     # against the plain-Python controller, observer and chamber code: every tick equal
     fast = run(RunSpec(duration=CLOSED_DURATION)).trajectory
-    assert fast.meta["compiled"] and fast.meta.get("tick_loop", True)
+    assert fast.meta["compiled"] and fast.meta["tick_loop"]
     for sig in SIGNALS:
         np.testing.assert_array_equal(reference[f"closed/{sig}"], getattr(fast, sig),
                                       err_msg=sig)
@@ -161,10 +156,12 @@ def _main_thread_progress(call, slice_s=0.01):
     window, done = {}, threading.Event()
 
     def work():
-        window["start"] = time.perf_counter()
-        call()
-        window["end"] = time.perf_counter()
-        done.set()
+        try:
+            window["start"] = time.perf_counter()
+            call()
+            window["end"] = time.perf_counter()
+        finally:
+            done.set()  # a failing call must not leave this thread spinning
 
     stamps, last = [], 0.0
     worker = threading.Thread(target=work)
@@ -175,6 +172,7 @@ def _main_thread_progress(call, slice_s=0.01):
             stamps.append(now)
             last = now
     worker.join()
+    assert "end" in window, "the call on the worker thread failed"
     span = window["end"] - window["start"]
     lo, hi = window["start"] + span / 4, window["end"] - span / 4
     stamps = np.array(stamps)
