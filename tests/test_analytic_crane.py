@@ -3,7 +3,6 @@
 supplied energy, the tip force, and its agreement with the MuJoCo chain on both presets."""
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,7 +23,6 @@ QUIET = {"sensor_noise": 0.0, "sensor_resolution": 0.0}
 REALISTIC = preset_params("realistic").replace(**QUIET)
 STOP_PRESETS = {"realistic": REALISTIC, "paper-6MPa": Params().replace(supply_pressure=6e6)}
 TH0, THF = math.radians(30), math.radians(60)
-DATA = Path(__file__).parent / "data" / "reference_runs.npz"
 BETA1L = float(beta_l_roots(1)[0])  # 1.87510
 
 
@@ -32,17 +30,16 @@ BETA1L = float(beta_l_roots(1)[0])  # 1.87510
 
 # --- the paper preset -----------------------------------------------------------------------
 
+@pytest.mark.reference
 def test_the_paper_preset_analytic_run_equals_its_saved_reference():
     """The saved backstepping run on the analytic plant (benchmarks/make_reference.py, written
-    before the crane hydraulics reached this plant) is reproduced to rel 1e-12 (measured:
-    bit-identical, on the compiled and on the plain-Python path): on the paper preset every
-    added term is an exact zero and the ideal spool is the command."""
-    ref = np.load(DATA)
-    traj = run(RunSpec(plant="analytic")).trajectory
-    for sig in ("theta", "theta_dot", "tip_deflection", "spool", "p1", "p2", "torque"):
-        want = ref[f"backstepping_analytic/{sig}"]
-        np.testing.assert_allclose(getattr(traj, sig), want, rtol=0,
-                                   atol=1e-12 * np.max(np.abs(want)), err_msg=sig)
+    before the crane hydraulics reached this plant) is reproduced within the spread another
+    machine gives (tests/test_speed_and_scale.py: REFERENCE_RTOL, 5e-7 relative, ~10x the
+    largest measured): on the paper preset every added term is an exact zero and the ideal
+    spool is the command."""
+    from test_speed_and_scale import assert_like_reference
+
+    assert_like_reference(run(RunSpec(plant="analytic")).trajectory, "backstepping_analytic")
 
 
 # --- against the MuJoCo chain on the realistic preset --------------------------------------------
@@ -87,7 +84,7 @@ def test_realistic_tip_oscillation_after_the_valve_closes_agrees(realistic_runs)
     envelope (0.25 s windows) within 15 % (measured 8.2 %), the paper preset's bounds
     (tests/test_plant.py)."""
     mj, an = realistic_runs
-    t_close = mj.t[np.argmax(mj.spool == 0.0)]
+    t_close = mj.t[np.argmax(mj.spool_cmd == 0.0)]
     assert frequency(mj.t, mj.tip_deflection) == pytest.approx(
         frequency(an.t, an.tip_deflection), rel=0.03)
     t0 = math.ceil(t_close / 0.25) * 0.25

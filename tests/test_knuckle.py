@@ -7,6 +7,7 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from textnumbers import assert_numbers_close
 
 from mjflex import fe
 from mjflex.knuckle import (
@@ -40,10 +41,19 @@ def _pose(model: mujoco.MjModel, kb: KnuckleBoom, theta: float, knuckle: float) 
     return q
 
 
+# The generated file's numbers on another machine: its damping comes from an eigenproblem
+# (LAPACK through OpenBLAS, whose kernel the CPU picks) and its jib's stiffness from a fit. Under
+# OPENBLAS_CORETYPE = SandyBridge/Prescott/Nehalem/Zen, numpy's baseline SIMD kernels and a
+# 1-ulp change of both beams' EI, at most 5.2e-10 relative (the last of the 10 printed digits
+# of two dampings; `python benchmarks/reference_spread.py --files`): 10x that.
+GENERATED_RTOL = 5e-9
+
+
+@pytest.mark.reference
 def test_committed_file_is_the_generator_output():
-    assert MODEL_PATH.read_text(encoding="utf-8") == knuckle_xml(), (
-        "models/knuckle_boom.xml is stale: python -c 'from mjflex.knuckle import "
-        "write_knuckle; write_knuckle()'")
+    assert_numbers_close(knuckle_xml(), MODEL_PATH.read_text(encoding="utf-8"), GENERATED_RTOL,
+                         "models/knuckle_boom.xml is stale (python -c 'from mjflex.knuckle "
+                         "import write_knuckle; write_knuckle()')")
 
 
 def test_structure_names_and_declarations(committed):

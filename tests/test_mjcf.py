@@ -6,6 +6,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from textnumbers import assert_numbers_close
 
 from mjflex import chain_tuning, fe
 from mjflex.beam import exact_frequency
@@ -128,10 +129,16 @@ def test_structural_damping_ratio_at_mode_2_and_implied_mode_1():
     assert np.all(zero.dof_damping == 0.0)
 
 
+@pytest.mark.reference
 def test_committed_model_equals_generator_output():
+    # number by number at 5e-9 relative: under other OpenBLAS kernels and numpy's baseline SIMD
+    # kernels the file came out identical (`python benchmarks/reference_spread.py --files`);
+    # the 10 printed digits allow 5e-10 per number, and the knuckle boom's file, generated the
+    # same way, moved by that much: 10x it
     committed = (ROOT / "models" / "flexarm.xml").read_text(encoding="utf-8")
-    assert committed == tune_chain(Params()).xml, (
-        "models/flexarm.xml is stale: regenerate with `mjflex model --out models/flexarm.xml`")
+    assert_numbers_close(tune_chain(Params()).xml, committed, 5e-9,
+                         "models/flexarm.xml is stale (regenerate with `mjflex model --out "
+                         "models/flexarm.xml`)")
 
 
 def test_committed_model_names_and_clean_stepping():

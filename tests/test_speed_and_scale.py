@@ -15,17 +15,39 @@ REFERENCE_RUNS = {"backstepping_mujoco": RunSpec(),
                   "backstepping_analytic": RunSpec(plant="analytic")}
 
 
+# How far a run moves from its saved reference on another machine, as the largest
+# |run - reference| / max|reference| over the run (`python benchmarks/reference_spread.py`,
+# which reproduces here what another CPU changes: OPENBLAS_CORETYPE = SandyBridge, Prescott,
+# Nehalem, Zen; numpy's baseline SIMD kernels; every sin/cos/sinh/cosh of the mode shapes one
+# ulp off; the plain-Python path; EI, payload, beta_e or theta0 one ulp off). The closed loops
+# amplify an ulp to at most 4.3e-8 (backstepping on the chain, theta0 + 1 ulp) and 4.5e-8 (on
+# the analytic arm, the mode shapes + 1 ulp); the open loop to 4.1e-10 (EI + 1 ulp). Each
+# tolerance is about 10x the largest spread of its run. On the machine that wrote the
+# references the runs are bit-identical; here they differ by 2.8e-9 / 0 / 6.8e-9.
+REFERENCE_RTOL = {"backstepping_mujoco": 5e-7, "openloop_mujoco": 5e-9,
+                  "backstepping_analytic": 5e-7}
+SAVED_SIGNALS = ("theta", "theta_dot", "tip_deflection", "spool", "p1", "p2", "torque")
+
+
+def assert_like_reference(traj, name: str) -> None:
+    """``traj`` against the saved run ``name`` within :data:`REFERENCE_RTOL`; the saved
+    ``spool`` is the command (written before the valve's own spool was recorded)."""
+    ref = np.load(DATA)
+    for sig in SAVED_SIGNALS:
+        want = ref[f"{name}/{sig}"]
+        got = traj.spool_cmd if sig == "spool" else getattr(traj, sig)
+        np.testing.assert_allclose(got, want, rtol=0,
+                                   atol=REFERENCE_RTOL[name] * np.max(np.abs(want)),
+                                   err_msg=sig)
+
+
+@pytest.mark.reference
 @pytest.mark.parametrize("name", list(REFERENCE_RUNS))
 def test_trajectories_unchanged_by_the_speed_work(name):
     """Against trajectories written by the plain-Python reference path
-    (benchmarks/make_reference.py), run here on the default (compiled) path: equal to
-    round-off (rel 1e-9; measured <= 4e-13)."""
-    ref = np.load(DATA)
-    traj = run(REFERENCE_RUNS[name]).trajectory
-    for sig in ("theta", "theta_dot", "tip_deflection", "spool", "p1", "p2", "torque"):
-        want = ref[f"{name}/{sig}"]
-        np.testing.assert_allclose(getattr(traj, sig), want, rtol=0,
-                                   atol=1e-9 * np.max(np.abs(want)), err_msg=sig)
+    (benchmarks/make_reference.py), run here on the default (compiled) path, within the
+    spread another machine gives (:data:`REFERENCE_RTOL`)."""
+    assert_like_reference(run(REFERENCE_RUNS[name]).trajectory, name)
 
 
 # --- sweeps -------------------------------------------------------------------------------------

@@ -472,18 +472,28 @@ def hinge_distribution(boom: BoomParams) -> HingeDistribution:
     return hit
 
 
+def _disk_key(key: tuple) -> str:
+    """What a fit on disk is kept under: the boom and the kernels that decide the fit's last
+    bits here (:func:`mjflex._platform.fingerprint`: numpy's SIMD features, OpenBLAS's kernel),
+    so a cache folder shared between machines never serves one machine's fit to another."""
+    from mjflex._platform import fingerprint
+
+    return f"{key!r};{fingerprint()}"
+
+
 def _fit_path(key: tuple):
-    """Where a fit computed here is kept between processes: one file per boom, beside the
-    compiled code, in the folder keyed on mjflex's sources and versions
-    (:func:`mjflex._jit.cache_key`), so a change of the fit's code never reuses an old one; None
-    where nothing can be cached."""
+    """Where a fit computed here is kept between processes: one file per boom and platform
+    (:func:`_disk_key`), beside the compiled code, in the folder keyed on mjflex's sources and
+    versions (:func:`mjflex._jit.cache_key`), so a change of the fit's code never reuses an old
+    one; None where nothing can be cached."""
     import hashlib
 
     from mjflex._jit import CACHE_DIR
 
     if CACHE_DIR is None:
         return None
-    return CACHE_DIR / f"hinge-fit-{hashlib.sha256(repr(key).encode()).hexdigest()[:16]}.json"
+    digest = hashlib.sha256(_disk_key(key).encode()).hexdigest()[:16]
+    return CACHE_DIR / f"hinge-fit-{digest}.json"
 
 
 def _disk_fit(key: tuple) -> tuple | None:
@@ -492,9 +502,13 @@ def _disk_fit(key: tuple) -> tuple | None:
         stored = json.loads(path.read_text()) if path is not None else None
     except (OSError, ValueError):  # none yet, or unreadable: fit again
         return None
-    if not (isinstance(stored, dict) and stored.get("key") == repr(key)):
+    if not (isinstance(stored, dict) and stored.get("key") == _disk_key(key)):
         return None
-    return stored["coefficients"], stored["worst"]
+    coefficients, worst = stored.get("coefficients"), stored.get("worst")
+    if not (isinstance(coefficients, list) and all(isinstance(c, float) for c in coefficients)
+            and isinstance(worst, float)):
+        return None  # a damaged file: fit again
+    return coefficients, worst
 
 
 def _store_fit(key: tuple, coefficients: np.ndarray, worst: float) -> None:
@@ -503,7 +517,7 @@ def _store_fit(key: tuple, coefficients: np.ndarray, worst: float) -> None:
     path = _fit_path(key)
     if path is None:
         return
-    text = json.dumps({"key": repr(key), "coefficients": [float(c) for c in coefficients],
+    text = json.dumps({"key": _disk_key(key), "coefficients": [float(c) for c in coefficients],
                        "worst": float(worst)})
     tmp = path.with_name(f"{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
     try:
