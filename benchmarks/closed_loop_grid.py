@@ -45,7 +45,7 @@ def main():
             ei = f"{g['EI_scale']:.4f}" if "EI_scale" in g else "1"
             print(f"| {'on' if obs else 'off'} | {over['payload']:g} | {over['beta_e']:.2g} | "
                   f"{mhat} | {ei} | {_ts(m)} | {m['overshoot_pct']:.1f} | "
-                  f"{m['final_error_deg']:+.3f} | {m['spool_reversals_per_s']:.1f} | "
+                  f"{m['final_error_deg']:+.3f} | {m['spool_cmd_reversals_per_s']:.1f} | "
                   f"{1e3 * m['residual_vibration_m']:.3f} | {m['peak_torque_nm'] / 1e3:.0f} | "
                   f"{1e3 * m['peak_spool_m']:.3f} |")
         print("\nspillover map (1 kHz control; settling time or failure):\n")

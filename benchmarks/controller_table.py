@@ -16,7 +16,7 @@ CASES = [("A", {}, CASE_A), ("B", {}, CASE_B), ("mp0", {"payload": 0.0}, CASE_A)
          ("mp600", {"payload": 600.0}, CASE_A), ("beta1e9", {"beta_e": 1e9}, CASE_A),
          ("beta2e9", {"beta_e": 2e9}, CASE_A)]
 COLS = ["settling_time_s", "overshoot_pct", "final_error_deg", "peak_tip_deflection_m",
-        "residual_vibration_m", "peak_torque_nm", "peak_spool_m", "spool_reversals_per_s",
+        "residual_vibration_m", "peak_torque_nm", "peak_spool_m", "spool_cmd_reversals_per_s",
         "min_pressure_pa", "max_pressure_pa"]
 HEAD = ["ts [s]", "OS [%]", "err [deg]", "peak w [m]", "resid w [m]", "peak T [kN·m]",
         "peak x_v [mm]", "rev [1/s]", "min P [MPa]", "max P [MPa]"]

@@ -455,8 +455,10 @@ def _restitution(zeta):
 def test_end_stop_restitution_matches_the_damped_contact(zeta):
     # A mass hitting the bottom stop at v0, semi-implicit Euler (as MuJoCo) at dt = 1e-6 s:
     # a first-order scheme, errors bounded by ~ω0 dt = 1e-4 (measured ~1e-6), the tolerance
-    # on e and on the peak penetration.
-    m, k, v0, y_min, y_max, dt = 1.0e4, 1.0e8, 0.3, 0.5, 1.5, 1e-6
+    # on e and on the peak penetration. At first touch (v0 = 0.3 mm/s: 3 µm deep, 0.15 % of
+    # the stop's travel, where the law stiffens by 5e-6) the stop is the linear Kelvin-Voigt
+    # contact k_s δ + c_s δ̇.
+    m, k, v0, y_min, y_max, dt = 1.0e4, 1.0e8, 3e-4, 0.5, 1.5, 1e-6
     c = 2 * zeta * math.sqrt(k * m)
     y, v, deepest = y_min + 1e-4, -v0, 0.0
     while not (y > y_min and v > 0):
@@ -497,14 +499,34 @@ def test_dropped_mass_rebounds_with_less_energy_only_through_the_damper():
 
 def test_end_stop_force_is_one_sided():
     y_min, y_max, k, c = 0.5, 1.5, 1.0e8, 2.0e6
+    d = 1e-6  # m: first touch, where the law is k δ + c δ̇ (stiffer by 5e-7 there)
     assert end_stop_force(1.0, 5.0, y_min, y_max, k, c) == 0.0  # inside the stroke
-    assert end_stop_force(y_min - 1e-3, -0.1, y_min, y_max, k, c) == pytest.approx(1e5 + 2e5)
-    assert end_stop_force(y_min - 1e-3, 1.0, y_min, y_max, k, c) == 0.0  # leaving fast: no pull
-    assert end_stop_force(y_max + 1e-3, 0.0, y_min, y_max, k, c) == pytest.approx(-1e5)
-    assert end_stop_force(y_min - 1e-3, 0.0, y_min, y_max, 0.0, c) == 0.0  # stiffness 0 = off
-    assert end_stop_slope(y_min - 1e-3, -0.1, y_min, y_max, k, c) == -c
-    assert end_stop_slope(y_min - 1e-3, 1.0, y_min, y_max, k, c) == 0.0
+    assert end_stop_force(y_min - d, -0.1, y_min, y_max, k, c) == pytest.approx(1e2 + 2e5,
+                                                                               rel=1e-5)
+    assert end_stop_force(y_min - d, 1.0, y_min, y_max, k, c) == 0.0  # leaving fast: no pull
+    assert end_stop_force(y_max + d, 0.0, y_min, y_max, k, c) == pytest.approx(-1e2, rel=1e-5)
+    assert end_stop_force(y_min - d, 0.0, y_min, y_max, 0.0, c) == 0.0  # stiffness 0 = off
+    assert end_stop_slope(y_min - d, -0.1, y_min, y_max, k, c) == pytest.approx(-c, rel=1e-5)
+    assert end_stop_slope(y_min - d, 1.0, y_min, y_max, k, c) == 0.0
     assert end_stop_penetration(y_min - 1e-3, y_min, y_max) == pytest.approx(-1e-3)
+
+
+def test_end_stop_stiffens_as_mujocos_impedance():
+    # halfway through the stop's 2 mm travel MuJoCo's sigmoid is at its midpoint, d = 0.9 +
+    # 0.5 (0.9999 − 0.9): k(δ) = k_s (d/0.9)² (0.1/(1 − d)), c(δ) = c_s (d/0.9) (0.1/(1 − d));
+    # past the travel d = 0.9999: 1234 x stiffer than at first touch (damping capped at 50 x)
+    y_min, y_max, k, c = 0.5, 1.5, 1.0e8, 2.0e6
+    dd = 0.9 + 0.5 * 0.0999
+    ks, cs = (dd / 0.9) ** 2 * 0.1 / (1 - dd), dd / 0.9 * 0.1 / (1 - dd)
+    assert end_stop_force(y_min - 1e-3, 0.0, y_min, y_max, k, c) == pytest.approx(ks * 1e5,
+                                                                                rel=1e-12)
+    assert end_stop_slope(y_min - 1e-3, -0.1, y_min, y_max, k, c) == pytest.approx(-cs * c,
+                                                                                 rel=1e-12)
+    hard = (0.9999 / 0.9) ** 2 * 0.1 / 1e-4
+    assert hard == pytest.approx(1234.3, rel=1e-4)
+    assert end_stop_force(y_max + 3e-3, 0.0, y_min, y_max, k, c) == pytest.approx(
+        -hard * k * 3e-3, rel=1e-12)
+    assert end_stop_slope(y_max + 3e-3, 0.1, y_min, y_max, k, c) == pytest.approx(-50 * c)
 
 
 # --- presets ---------------------------------------------------------------------------------

@@ -170,8 +170,10 @@ def test_recording_plots_are_in_the_documented_units(recording):
     assert 50 < pressure.max() < 600
     torque = np.array(_columns(path, "/plots/torque", "Scalars:scalars"))
     assert np.allclose(torque[:, 0], traj.torque / 1e3)  # kN·m
-    spool = np.array(_columns(path, "/plots/spool", "Scalars:scalars")).ravel()
-    assert np.allclose(spool, traj.spool * 1e3)  # mm
+    spool = np.array(_columns(path, "/plots/spool", "Scalars:scalars"))
+    # the valve's actual spool and the controller's command, mm
+    assert np.allclose(spool, np.column_stack([traj.spool, traj.spool_cmd]) * 1e3)
+    assert _columns(path, "/plots/spool", "SeriesLines:names") == [["x_v", "x_v command"]]
     z = np.array(_columns(path, "/plots/backstepping/z", "Scalars:scalars")).ravel()
     assert np.allclose(z, traj.extra["z"] / 1e3)
     names = _columns(path, "/plots/pressure", "SeriesLines:names")

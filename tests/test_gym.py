@@ -141,8 +141,8 @@ def _same(traj, ref):
     last bit (a 1-ulp spool on some ticks), which the valve's dynamics then carry on."""
     n = len(ref.t) - 1
     assert len(traj.t) == len(ref.t)
-    for name in ("t", "theta", "p1", "p2", "tip_deflection", "spool"):
-        rows = slice(None, n if name == "spool" else None)  # the last spool is never held
+    for name in ("t", "theta", "p1", "p2", "tip_deflection", "spool", "spool_cmd"):
+        rows = slice(None, n if name == "spool_cmd" else None)  # the last one is never held
         a, b = getattr(traj, name)[rows], getattr(ref, name)[rows]
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-8 * np.max(np.abs(b)), err_msg=name)
 

@@ -325,7 +325,7 @@ def test_open_loop_on_the_knuckle_moves_the_boom_and_the_jib_holds():
     traj = result.trajectory
     assert traj.failure is None
     assert np.max(traj.theta) >= math.radians(45.0)
-    closed = np.flatnonzero(traj.spool == 0.0)
+    closed = np.flatnonzero(traj.spool_cmd == 0.0)
     assert closed.size and traj.theta[closed[0]] >= math.radians(45.0)
     assert traj.theta[closed[0] - 1] < math.radians(45.0)
     assert result.metrics["end_stop_time_s"] == 0.0

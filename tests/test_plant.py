@@ -128,7 +128,7 @@ def test_beam_mount_mujoco_matches_analytic_while_the_valve_is_open(beam_runs):
     one mode cannot represent the boom's local bending under the pin force.
     """
     mj, an = beam_runs
-    t_close = mj.t[np.argmax(mj.spool == 0.0)]
+    t_close = mj.t[np.argmax(mj.spool_cmd == 0.0)]
     open_ = mj.t < t_close
     assert np.degrees(np.max(np.abs(mj.theta[open_] - an.theta[open_]))) < 0.3
     ratio = (envelope(mj.t, mj.tip_deflection, 0, 1.25)

@@ -42,6 +42,7 @@ def assert_same(a, b) -> None:
     assert a.meta["failure_kind"] == b.meta["failure_kind"]
     assert a.cavitation_time_s == b.cavitation_time_s
     assert a.meta["end_stop_time_s"] == b.meta["end_stop_time_s"]
+    assert a.meta["end_stop_energy_j"] == b.meta["end_stop_energy_j"]
     assert a.meta["hydraulic_energy_j"] == b.meta["hydraulic_energy_j"]
     assert a.steps == b.steps
 
@@ -86,17 +87,27 @@ def test_compiled_loop_equals_python_ticks(name):
     assert_same(fast, slow)
 
 
-@pytest.mark.parametrize("stops", [True, False])
-def test_a_failing_run_fails_alike(stops):
-    # the valve wide open drives the piston through its end stop (end stops on) or out of its
-    # stroke (off): both loops stop at the same tick with the same message
-    params = Params() if stops else Params().replace(end_stop_stiffness=0.0)
+def test_a_failing_run_fails_alike():
+    # the valve wide open drives the piston out of its stroke (stops off): both loops stop at
+    # the same tick with the same message
+    params = Params().replace(end_stop_stiffness=0.0)
     spec = RunSpec(controller="open-loop", params=params, theta0=DEG(30), theta_final=DEG(89),
                    options={"spool": 4e-3}, duration=3.0)
     fast, slow = both(spec)
     assert fast.failure is not None
-    assert ("end stop" if stops else "left its stroke") in fast.failure
+    assert "left its stroke" in fast.failure
     assert fast.t[-1] < 1.0
+    assert_same(fast, slow)
+
+
+def test_a_run_held_on_its_end_stop_goes_on_alike():
+    # the default stop holds the piston driven into it at 600 MPa: no failure, and both loops
+    # give the same run, the stop's energy included
+    spec = RunSpec(controller="open-loop", theta0=DEG(30), theta_final=DEG(89),
+                   options={"spool": 4e-3}, duration=1.5)
+    fast, slow = both(spec)
+    assert fast.failure is None and fast.meta["end_stop_time_s"] > 0.1
+    assert fast.meta["end_stop_energy_j"] > 0.0
     assert_same(fast, slow)
 
 

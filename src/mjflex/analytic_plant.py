@@ -10,7 +10,7 @@ physics step over dt, in the MuJoCo plant's order::
     x_v ← spool_step(x_v, command)             valve dynamics and travel, then
     x_e = effective_opening(x_v)                the overlap: both held over the step
     Q_s = chamber_rates(P, x_e, P_s, y, ẏ)[2]   flow the valve draws at the step's start,
-    E += P_s Q_s dt; t_stop += dt if y off the stroke
+    E += P_s Q_s dt; t_stop += dt, E_stop −= F_stop ẏ dt if y off the stroke
     (θ, q1, θ̇, q̇1, P1, P2) ← RK4 of plant_rhs  arm + chamber_rates + rod_force, x_e, P_s held
     P_s ← P_s + dt Ṗ_s(Q_s)                     pump into the supply volume, main relief
     P ← max(P, P_r)                              cavitation clamp
@@ -30,6 +30,7 @@ from mjflex._jit import HAVE_NUMBA, jit
 from mjflex.analytic import AnalyticArm, cylinder_motion, make_rk4_step, plant_rhs
 from mjflex.beam import mode_shape
 from mjflex.hydraulics.chamber import clamp_pressures
+from mjflex.hydraulics.end_stop import end_stop_force
 from mjflex.hydraulics.relief import supply_pressure_rate
 from mjflex.hydraulics.spool import effective_opening, spool_step
 from mjflex.hydraulics.stepper import (
@@ -39,6 +40,7 @@ from mjflex.hydraulics.stepper import (
     SPOOL,
     SPOOL_RATE,
     STATE_FIELDS,
+    STOP_ENERGY,
     STOP_TIME,
     SUPPLY,
     chamber_rates,
@@ -94,6 +96,10 @@ def rk4_steps(arm, cyl, phi_pin: float, x: np.ndarray, hyd: np.ndarray, command:
         hyd[ENERGY] += ps * q_supply * dt
         if y < c["y_min"] or y > c["y_max"]:
             hyd[STOP_TIME] += dt
+            # the stop's work on the piston over the step (its force at the step's start)
+            hyd[STOP_ENERGY] -= dt * y_dot * end_stop_force(
+                y, y_dot, c["y_min"], c["y_max"], c["end_stop_stiffness"],
+                c["end_stop_damping"])
         _plant_rk4_step((a, c, phi_pin, opening, ps, fx, fz), x, dt, scratch)
         if pump:
             dps = supply_pressure_rate(ps, c["pump_flow"], q_supply, c["supply_pressure"],

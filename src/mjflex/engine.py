@@ -6,6 +6,13 @@ Every physics step, for each cylinder i (actuator ``act[i]``, velocity v = ẏ n
     ctrl[act[i]] = F_i + D_i v;  biasprm[act[i], 2] = −D_i
     mj_step2(m, d); mj_step1(m, d)                      (velocities and positions, then the
                                                          kinematics the next step reads)
+    E_stop,i −= (s f_i + D_i ẏ_n+1) v̄ dt               the end stop's work: its limit force f
+                                                         (sensor, s = +1 at the bottom) and its
+                                                         damper D, at the step's mean rate v̄
+
+The end stops' stiffness is a MuJoCo limit constraint on each cylinder's transmission
+(:mod:`mjflex.stop_constraints`), solved with the step; their damper is in F_i, D_i
+(:func:`~mjflex.hydraulics.stepper.rod_force`).
 
 The actuator is affine (force = ctrl + biasprm[2]·ẏ): MuJoCo applies exactly F_i, and its
 ``implicitfast`` integrator takes the velocity slope −D_i (friction near stick, end-stop damping)
@@ -39,11 +46,12 @@ import mujoco
 import numpy as np
 
 from mjflex._jit import CACHE_DIR, HAVE_NUMBA, jit
-from mjflex.hydraulics.stepper import cylinder_step
+from mjflex.hydraulics.end_stop import end_stop_slope
+from mjflex.hydraulics.stepper import STOP_ENERGY, cylinder_step
 
 __all__ = ["EngineError", "StepFunctions", "library", "step_functions", "available",
            "PythonStepper", "CompiledStepper", "make_stepper", "run_steps", "run_steps_batch",
-           "step_batch"]
+           "step_batch", "book_stops", "stop_slopes"]
 
 MIN_MUJOCO = (3, 0)  # mj_step1/mj_step2(const mjModel*, mjData*) and ``_address`` since then
 
@@ -129,23 +137,64 @@ else:  # the compiled loop below is then never called
         raise EngineError("the compiled engine needs numba")
 
 
+@jit
+def stop_slopes(cyl: np.ndarray, length: np.ndarray, velocity: np.ndarray, act: np.ndarray,
+                out: np.ndarray) -> None:
+    """Each cylinder's end-stop damper slope ∂F/∂ẏ <= 0 now, where its stops are constraints
+    (``cyl["stop_constraint"]``; 0 elsewhere): the part of :func:`rod_damping` that is the
+    stop's, into ``out``."""
+    for i in range(act.size):
+        c, a = cyl[i], act[i]
+        out[i] = 0.0
+        if c["stop_constraint"] != 0.0:
+            out[i] = end_stop_slope(length[a], velocity[a], c["y_min"], c["y_max"],
+                                    c["end_stop_stiffness"], c["end_stop_damping"])
+
+
+@jit
+def book_stops(cyl: np.ndarray, state: np.ndarray, sensordata: np.ndarray, length: np.ndarray,
+               before: np.ndarray, slopes: np.ndarray, velocity: np.ndarray, act: np.ndarray,
+               dt: float) -> None:
+    """Add each cylinder's end-stop work of the step just taken to its ``STOP_ENERGY``, at the
+    step's mean rate v̄ = (ẏ_n + ẏ_n+1)/2 (``before[i]``, ``velocity``): the limit force
+    f >= 0 its sensor read (``cyl["stop_sensor"]``, -1: none), pushing into the stroke (+ at the
+    bottom, − at the head), and the stop's damper ``slopes[i]`` ẏ_n+1 (the implicit step takes
+    it at the new rate). With the semi-implicit step's m (v_n+1 − v_n) = dt f this is exactly
+    the kinetic energy they took out (tests/test_end_stops.py)."""
+    for i in range(act.size):
+        a = act[i]
+        mean = 0.5 * (before[i] + velocity[a])
+        work = slopes[i] * velocity[a] * mean * dt  # the damper's, <= 0 while it brakes
+        adr = int(cyl[i]["stop_sensor"])
+        if adr >= 0 and sensordata[adr] != 0.0:
+            side = 1.0 if length[a] < 0.5 * (cyl[i]["y_min"] + cyl[i]["y_max"]) else -1.0
+            work += side * sensordata[adr] * mean * dt
+        state[i, STOP_ENERGY] -= work
+
+
 @jit(nogil=True)
 def run_steps(step1: int, step2: int, model: int, data: int, cyl: np.ndarray, state: np.ndarray,
               spool: np.ndarray, length: np.ndarray, velocity: np.ndarray, ctrl: np.ndarray,
-              bias: np.ndarray, act: np.ndarray, dt: float, n: int) -> int:
+              bias: np.ndarray, sensordata: np.ndarray, act: np.ndarray, dt: float,
+              n: int) -> int:
     """``n`` physics steps of the loop in the module docstring; returns the number of
     cylinder steps in which the cavitation clamp acted."""
     clamped = 0
+    before = np.empty(act.size)
+    slopes = np.empty(act.size)
     for _ in range(n):
+        stop_slopes(cyl, length, velocity, act, slopes)
         for i in range(act.size):
             a = act[i]
             v = velocity[a]
+            before[i] = v
             force, damping, hit = cylinder_step(cyl[i], state[i], spool[i], length[a], v, dt)
             ctrl[a] = force + damping * v
             bias[a, 2] = -damping
             clamped += hit
         _call_step(step2, model, data)
         _call_step(step1, model, data)
+        book_stops(cyl, state, sensordata, length, before, slopes, velocity, act, dt)
     return clamped
 
 
@@ -154,15 +203,15 @@ if HAVE_NUMBA:
 
     @numba.njit(cache=CACHE_DIR is not None, nogil=True, parallel=True, error_model="numpy")
     def run_steps_batch(step1: int, step2: int, models: np.ndarray, datas: np.ndarray, cyls,
-                        states, spools, lengths, velocities, ctrls, biases, acts, dt: np.ndarray,
-                        n: int, clamped: np.ndarray) -> None:
+                        states, spools, lengths, velocities, ctrls, biases, sensordatas, acts,
+                        dt: np.ndarray, n: int, clamped: np.ndarray) -> None:
         """:func:`run_steps` for many plants at once, one plant per core (``prange``); plant
         ``b``'s clamped steps are added to ``clamped[b]``."""
         for i in numba.prange(models.size):
             b = np.int64(i)  # prange counts in uint64
             clamped[b] += run_steps(step1, step2, models[b], datas[b], cyls[b], states[b],
                                     spools[b], lengths[b], velocities[b], ctrls[b], biases[b],
-                                    acts[b], dt[b], n)
+                                    sensordatas[b], acts[b], dt[b], n)
 else:  # pragma: no cover
     run_steps_batch = None
 
@@ -183,9 +232,12 @@ class PythonStepper:
         length, velocity, ctrl, bias = (d.actuator_length, d.actuator_velocity, d.ctrl,
                                         m.actuator_biasprm)
         clamped = 0
+        before, slopes = np.empty(self.act.size), np.empty(self.act.size)
         for _ in range(n):
+            stop_slopes(self.cyl, length, velocity, self.act, slopes)
             for i, a in enumerate(self.act):
                 v = float(velocity[a])
+                before[i] = v
                 force, damping, hit = cylinder_step(self.cyl[i], self.state[i],
                                                     float(spool[i]), float(length[a]), v, dt)
                 ctrl[a] = force + damping * v
@@ -193,6 +245,8 @@ class PythonStepper:
                 clamped += int(hit)
             mujoco.mj_step2(m, d)
             mujoco.mj_step1(m, d)
+            book_stops(self.cyl, self.state, d.sensordata, length, before, slopes, velocity,
+                       self.act, dt)
         return clamped
 
 
@@ -209,7 +263,7 @@ class CompiledStepper(PythonStepper):
         # the views stay valid for the MjData's life: MuJoCo never reallocates its arena
         self._args = (fns.step1, fns.step2, model._address, d._address, cyl, state)
         self._views = (d.actuator_length, d.actuator_velocity, d.ctrl, model.actuator_biasprm,
-                       act, self.dt)
+                       d.sensordata, act, self.dt)
 
     def steps(self, n: int, spool: np.ndarray) -> int:
         return run_steps(*self._args, spool, *self._views, n)
@@ -244,7 +298,7 @@ class _Batch:
         self.datas = np.array([s._args[3] for s in steppers], dtype=np.intp)
         self.lists = tuple(typed.List([s._args[k] for s in steppers]) for k in (4, 5))
         self.spools = typed.List([s.spool for s in steppers])
-        self.views = tuple(typed.List([s._views[k] for s in steppers]) for k in range(5))
+        self.views = tuple(typed.List([s._views[k] for s in steppers]) for k in range(6))
         self.dt = np.array([s.dt for s in steppers])
         self.clamped = np.zeros(self.size, dtype=np.int64)
 

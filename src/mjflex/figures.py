@@ -97,6 +97,9 @@ def make_paper_figure(title: str, runs: list[tuple[str, Trajectory]]) -> Any:
         axes[0, 1].plot(t, traj.tip_deflection, ls, color=color, lw=1.1)
         axes[1, 0].plot(t, traj.torque / 1e3, ls, color=color, lw=1.1)
         axes[1, 1].plot(t, traj.spool * 1e3, ls, color=color, lw=1.1)
+        if "spool_cmd" in traj.extra:  # the command, thin, behind the valve's actual spool
+            axes[1, 1].plot(t, traj.extra["spool_cmd"] * 1e3, ls, color=color, lw=0.5,
+                            alpha=0.6, drawstyle="steps-post")
         axes[2, 0].plot(t, traj.p1 / 1e6, ls, color=color, lw=1.1)
         axes[2, 1].plot(t, traj.p2 / 1e6, ls, color=color, lw=1.1)
     handles = [Line2D([], [], color=c, lw=2, label=mathtext(display_label(g)))
@@ -107,7 +110,7 @@ def make_paper_figure(title: str, runs: list[tuple[str, Trajectory]]) -> Any:
     axes[0, 0].set_ylabel(r"(a) joint angle $\theta$ [deg]")
     axes[0, 1].set_ylabel(r"(a) tip deflection $w(l)$ [m]")
     axes[1, 0].set_ylabel(r"(b) cylinder torque $T_f$ [kN·m]")
-    axes[1, 1].set_ylabel(r"(b) spool $x_v$ [mm]")
+    axes[1, 1].set_ylabel(r"(b) spool $x_v$ (thin: command) [mm]")
     axes[2, 0].set_ylabel(r"(c) chamber 1 pressure $P_1$ [MPa]")
     axes[2, 1].set_ylabel(r"(c) chamber 2 pressure $P_2$ [MPa]")
     for ax in axes.flat:

@@ -114,6 +114,13 @@ class HydraulicBook:
         return float(self.hydraulic_state[:, STOP_TIME].sum())
 
     @property
+    def end_stop_energy(self) -> float:
+        """Energy [J] the end stops absorbed since reset (the mechanism's work on them)."""
+        from mjflex.hydraulics.stepper import STOP_ENERGY
+
+        return float(self.hydraulic_state[:, STOP_ENERGY].sum())
+
+    @property
     def hydraulic_energy(self) -> float:
         """Energy [J] the supply delivered into the valves since reset."""
         from mjflex.hydraulics.stepper import ENERGY

@@ -3,6 +3,11 @@
 All thresholds are keywords with DESIGN's defaults. The settling time is ``None`` (JSON null)
 for a run that never settles or stopped early; the other metrics of a run that stopped early
 describe the trajectory up to where it stopped (``failed`` and ``failure`` say so).
+
+Which spool a metric measures: ``peak_spool_m`` and ``spool_reversals_per_s`` (DESIGN's names)
+the valve's actual spool, the ``spool`` column; ``peak_spool_cmd_m``,
+``spool_cmd_reversals_per_s`` and ``significant_spool_cmd_reversals_per_s`` the controller's
+command, ``spool_cmd`` (what chatter is: on an ideal valve the two differ by one tick).
 """
 
 from __future__ import annotations
@@ -162,6 +167,8 @@ def compute_metrics(traj: Trajectory) -> dict[str, Any]:
     end_stop_time = float(traj.meta.get("end_stop_time_s", 0.0))
     status = run_status(traj.meta.get("failure_kind"), segments, end_stop_time)
     first_end = moves[1][0] if len(moves) > 1 else math.inf
+    command = traj.extra.get("spool_cmd", traj.spool)
+    span = max(float(t[-1] - t[0]), 1e-12)
     first = t < first_end - 1e-12
     return {
         "status": status,
@@ -173,18 +180,24 @@ def compute_metrics(traj: Trajectory) -> dict[str, Any]:
         "peak_tip_deflection_m": float(np.max(np.abs(traj.tip_deflection))),
         "residual_vibration_m": residual_vibration(t, traj.tip_deflection),
         "peak_torque_nm": float(np.max(np.abs(traj.torque))),
+        # the valve's actual spool (the ``spool`` column), then the controller's command
         "peak_spool_m": float(np.max(np.abs(traj.spool))),
-        "spool_reversals_per_s": spool_reversals(traj.spool, max(float(t[-1] - t[0]), 1e-12)),
-        # the same counting only increments of at least 10 % of the peak spool (chatter that
-        # moves the valve, not noise-level wiggles)
-        "significant_spool_reversals_per_s": spool_reversals(
-            traj.spool, max(float(t[-1] - t[0]), 1e-12), threshold=SIGNIFICANT_REVERSAL),
+        "peak_spool_cmd_m": float(np.max(np.abs(command))),
+        "spool_reversals_per_s": spool_reversals(traj.spool, span),
+        # reversals of the command (what the controller does: chatter), then the same counting
+        # only increments of at least 10 % of the peak command (chatter that moves the valve,
+        # not noise-level wiggles)
+        "spool_cmd_reversals_per_s": spool_reversals(command, span),
+        "significant_spool_cmd_reversals_per_s": spool_reversals(
+            command, span, threshold=SIGNIFICANT_REVERSAL),
         "min_pressure_pa": float(np.min(p)),
         "max_pressure_pa": float(np.max(p)),
         "cavitation_time_s": traj.cavitation_time_s,
         "steps": traj.steps,
         "wall_time_s": traj.wall_time_s,
         "end_stop_time_s": end_stop_time,
+        # the energy the end stops absorbed [J] (what the piston driven into them put there)
+        "end_stop_energy_j": float(traj.meta.get("end_stop_energy_j", 0.0)),
         "root_moment_max_nm": (float(np.nanmax(np.abs(traj.extra["root_moment"])))
                                if "root_moment" in traj.extra else None),
         "hydraulic_energy_j": float(traj.meta.get("hydraulic_energy_j", 0.0)),

@@ -19,9 +19,12 @@ A cylinder is a ``general`` actuator whose name starts with ``cyl_``, e.g. ``cyl
   ``biasprm[0:2]`` = 0, no activation dynamics, no ``ctrlrange``/``forcerange``: the layer
   writes the force into ``ctrl`` and minus its velocity slope into ``biasprm[2]`` every physics
   step (:mod:`mjflex.engine`).
-- **stroke**: the tendon's or the slide joint's ``range`` (y_min, y_max). Write it with
-  ``limited="false"``: the layer's end stops (``end_stop_stiffness``) act at the stroke ends;
-  a limited range adds MuJoCo's own limit constraint behind them.
+- **stroke**: the tendon's or the slide joint's ``range`` (y_min, y_max), with
+  ``limited="false"``: the plant makes it the end stops, a MuJoCo limit constraint with the
+  stop law of :mod:`mjflex.hydraulics.end_stop` (``end_stop_stiffness``, ``end_stop_damping``;
+  :mod:`mjflex.stop_constraints`), and books their energy from a limit-force sensor it adds
+  when it compiles the model from a file (a model handed over compiled gets the stops, not the
+  sensor).
 - **hydraulic parameters**: every :class:`~mjflex.params.HydraulicParams` field by its
   ``--set`` name, per cylinder, as ``<numeric name="cyl_boom/area_bore" data="0.0154"/>``
   (numbers; ``true``/``false`` fields as 1/0) or ``<text name="cyl_boom/valve_model"
@@ -92,6 +95,7 @@ from mjflex.hydraulics.stepper import (
 from mjflex.interface import HydraulicBook, Observation, SimulationError, check_run
 from mjflex.mujoco_plant import _capture_mujoco_warnings, mujoco_warnings
 from mjflex.params import HydraulicParams, ParamError, Params
+from mjflex.stop_constraints import StopSpec, compile_with_stops, configure_stops
 
 __all__ = ["ModelError", "CylinderSpec", "ModelPlant", "load_mjcf", "declared_cylinders",
            "CYLINDER_PREFIX"]
@@ -295,6 +299,14 @@ class ModelPlant(HydraulicBook):
         if m.njnt == 0:
             raise ModelError("the model has no joint")
         self.cylinder_specs = declared_cylinders(m, params.hydraulics)
+        # the end stops: a limit constraint on each cylinder's transmission, with a force
+        # sensor where the model is compiled here (mjflex.stop_constraints)
+        stops = [StopSpec(c.name, c.transmission, c.target, c.y_min, c.y_max,
+                          c.hydraulics.end_stop_stiffness, c.hydraulics.end_stop_damping)
+                 for c in self.cylinder_specs]
+        if not isinstance(source, mujoco.MjModel):
+            m = self.model = compile_with_stops(mujoco.MjSpec.from_file(str(source)), stops)
+            m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
         payload = m.body("payload").id if _has(m, mujoco.mjtObj.mjOBJ_BODY, "payload") else -1
         overrides: dict[str, Any] = {"timestep": float(m.opt.timestep)}
         if payload >= 0:
@@ -309,6 +321,9 @@ class ModelPlant(HydraulicBook):
         n = len(self.cylinder_specs)
         self.cylinders = np.array([cylinder_record(s.hydraulics, s.geometry)
                                    for s in self.cylinder_specs], dtype=CYLINDER_DTYPE)
+        self.cylinders["stop_constraint"] = 1.0  # the constraints are the stops
+        self._stops = stops
+        self.cylinders["stop_sensor"] = configure_stops(m, stops)
         self.hydraulic_state = np.zeros((n, len(STATE_FIELDS)))
         self.actuators = np.array([s.actuator for s in self.cylinder_specs])
         self.hold_spools = np.zeros(n)
@@ -519,6 +534,7 @@ class ModelPlant(HydraulicBook):
         their static sag; every cylinder at the rest state that holds its force."""
         self.check_pose(theta0, keyframe=keyframe, joints=joints)
         self.configure(theta0, keyframe=keyframe, joints=joints)
+        configure_stops(self.model, self._stops, self.data.qpos)  # scaled at the rest pose
         forces = self.static_equilibrium()
         for i, (c, f) in enumerate(zip(self.cylinders, forces, strict=True)):
             try:

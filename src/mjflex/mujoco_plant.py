@@ -51,8 +51,9 @@ from mjflex.interface import (
     check_in_stroke,
     check_run,
 )
-from mjflex.mjcf import chain_layout, load_model
+from mjflex.mjcf import chain_layout, tune_chain
 from mjflex.params import Params
+from mjflex.stop_constraints import StopSpec, compile_with_stops, configure_stops
 
 __all__ = ["MujocoPlant", "ChainIndex", "chain_deflection", "mujoco_warnings"]
 
@@ -182,16 +183,23 @@ class MujocoPlant(HydraulicBook, SteppedPlant):
 
     def __init__(self, params: Params, compiled: bool | None = None) -> None:
         self.params = params
-        self.model, self.tuning = load_model(params)
-        m = self.model
-        m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+        self.geometry = CylinderGeometry.from_params(params.boom, params.hydraulics)
+        h = params.hydraulics
+        self.tuning = tune_chain(params)
+        # the end stops: a limit constraint on the cylinder's tendon (mjflex.stop_constraints)
+        stops = [StopSpec(names.CYLINDER, "tendon", names.CYLINDER, self.geometry.y_min,
+                          self.geometry.y_max, h.end_stop_stiffness, h.end_stop_damping)]
         _capture_mujoco_warnings()
+        spec = mujoco.MjSpec.from_string(self.tuning.xml)
+        self.model = m = compile_with_stops(spec, stops, self._mid_stroke(spec))
+        m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
         self.data = mujoco.MjData(m)
         self.index = ChainIndex.resolve(m, params.boom.links)
-        self.geometry = CylinderGeometry.from_params(params.boom, params.hydraulics)
         self.cylinder = HydraulicCylinder(params.hydraulics, self.geometry)
         self.cylinders = np.array([cylinder_record(params.hydraulics, self.geometry)],
                                   dtype=CYLINDER_DTYPE)
+        self.cylinders["stop_constraint"] = 1.0  # the constraint is the stop, not rod_force
+        self.cylinders["stop_sensor"] = configure_stops(m, stops, self._mid_stroke(spec))
         self.hydraulic_state = np.zeros((1, len(STATE_FIELDS)))  # (cylinder, STATE_FIELDS)
         self.stepper = make_stepper(compiled, m, self.data, self.cylinders,
                                     self.hydraulic_state, np.array([self.index.actuator]))
@@ -215,6 +223,13 @@ class MujocoPlant(HydraulicBook, SteppedPlant):
         self._end_stops = params.hydraulics.end_stop_stiffness > 0.0
         self._warning = self.data.warning[self._bad]
 
+    def _mid_stroke(self, spec: mujoco.MjSpec) -> np.ndarray:
+        """The chain straight at mid-stroke: where the stop's inverse inertia is taken (it
+        varies little over the stroke; the mass matrix does not depend on the sag)."""
+        qpos = np.zeros(len(spec.joints))
+        qpos[0] = 0.5 * (self.params.hydraulics.theta_min + self.params.hydraulics.theta_max)
+        return qpos
+
     # --- state -------------------------------------------------------------------------------
     @property
     def pressures(self) -> tuple[float, float]:
@@ -224,15 +239,17 @@ class MujocoPlant(HydraulicBook, SteppedPlant):
 
 
     def get_state(self) -> np.ndarray:
-        """(time, qpos, qvel, hydraulic state, cavitation steps) as one vector."""
+        """(time, qpos, qvel, qacc_warmstart, hydraulic state, cavitation steps) as one vector
+        (the warm start: a run on its end stop, whose constraint MuJoCo solves iteratively from
+        it, continues bit for bit)."""
         d = self.data
-        return np.concatenate([[d.time], d.qpos, d.qvel, self.hydraulic_state.ravel(),
-                               [self._cav]])
+        return np.concatenate([[d.time], d.qpos, d.qvel, d.qacc_warmstart,
+                               self.hydraulic_state.ravel(), [self._cav]])
 
     def set_state(self, state: np.ndarray) -> None:
         m, d = self.model, self.data
         nh = self.hydraulic_state.size
-        expected = 1 + m.nq + m.nv + nh + 1
+        expected = 1 + m.nq + 2 * m.nv + nh + 1
         state = np.asarray(state, dtype=float)
         if state.shape != (expected,):
             raise ValueError(f"state has the wrong shape; expected ({expected},) instead of "
@@ -240,7 +257,8 @@ class MujocoPlant(HydraulicBook, SteppedPlant):
         d.time = state[0]
         d.qpos[:] = state[1:1 + m.nq]
         d.qvel[:] = state[1 + m.nq:1 + m.nq + m.nv]
-        self.hydraulic_state.ravel()[:] = state[1 + m.nq + m.nv:-1]
+        d.qacc_warmstart[:] = state[1 + m.nq + m.nv:1 + m.nq + 2 * m.nv]
+        self.hydraulic_state.ravel()[:] = state[1 + m.nq + 2 * m.nv:-1]
         self._cav = int(state[-1])
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)

@@ -10,13 +10,13 @@ mm, the tip deflection in m.
 
 Entities: ``plots/theta`` (θ, the active target and its settling band, deg), ``plots/payload``
 (kg), ``events`` (moves and events as a text log), ``plots/tip_deflection`` (m),
-``plots/spool`` (mm), ``plots/torque`` (T_f and, for the hybrid controller, T_v; kN·m),
-``plots/pressure`` (P1, P2; MPa), ``plots/sliding/s`` and ``plots/backstepping/z`` (kN·m) when
-the controller has them; ``world/boom`` (centre line), ``world/cylinder``, ``world/payload`` (a
-sphere at the tip), ``world/pivot`` at the decimated frame rate, and ``world/workspace``: a static
-box around everything the 3-D view draws over the whole run. Timeline: ``sim_time``. The default
-blueprint (:func:`blueprint_for`) puts the 3-D view, its eye framing that box, and the moves and
-events beside the plots.
+``plots/spool`` (the valve's actual spool x_v and the command, mm), ``plots/torque`` (T_f and,
+for the hybrid controller, T_v; kN·m), ``plots/pressure`` (P1, P2; MPa), ``plots/sliding/s``
+and ``plots/backstepping/z`` (kN·m) when the controller has them; ``world/boom`` (centre line),
+``world/cylinder``, ``world/payload`` (a sphere at the tip), ``world/pivot`` at the decimated
+frame rate, and ``world/workspace``: a static box around everything the 3-D view draws over the
+whole run. Timeline: ``sim_time``. The default blueprint (:func:`blueprint_for`) puts the 3-D
+view, its eye framing that box, and the moves and events beside the plots.
 """
 
 from __future__ import annotations
@@ -242,7 +242,13 @@ def log_trajectory(rec: rr.RecordingStream, traj: Trajectory, label: str | None 
     _log_events(rec, traj, at("events"))
     _series(rec, at("plots/tip_deflection"), t, traj.tip_deflection * UNITS["tip_deflection"][0],
             [f"{name}w(l)"], [first])
-    _series(rec, at("plots/spool"), t, traj.spool * UNITS["spool"][0], [f"{name}x_v"], [first])
+    if "spool_cmd" in traj.extra:  # the valve's actual spool and the controller's command
+        _series(rec, at("plots/spool"), t,
+                np.column_stack([traj.spool, traj.extra["spool_cmd"]]) * UNITS["spool"][0],
+                [f"{name}x_v", f"{name}x_v command"], [first, second], [1.5, 0.7])
+    else:
+        _series(rec, at("plots/spool"), t, traj.spool * UNITS["spool"][0], [f"{name}x_v"],
+                [first])
     kn = UNITS["torque"][0]
     if "T_v" in traj.extra:
         _series(rec, at("plots/torque"), t,

@@ -25,7 +25,7 @@ PAPER_DURATION = 5.0  # s: the runs the paper's figures show, and its claims are
 _COLUMNS = [("settling_time_s", "ts [s]"), ("overshoot_pct", "OS [%]"),
             ("final_error_deg", "err [deg]"), ("peak_tip_deflection_m", "peak w [m]"),
             ("residual_vibration_m", "resid w [m]"), ("peak_torque_nm", "peak T [kN·m]"),
-            ("peak_spool_m", "peak x_v [mm]"), ("spool_reversals_per_s", "rev [1/s]"),
+            ("peak_spool_m", "peak x_v [mm]"), ("spool_cmd_reversals_per_s", "cmd rev [1/s]"),
             ("min_pressure_pa", "min P [MPa]"), ("max_pressure_pa", "max P [MPa]")]
 
 
@@ -125,7 +125,7 @@ def _reproduce(out: Path, scenarios: list[Scenario], jobs: list[tuple[int, Any]]
         if isinstance(res, str):
             # the verdicts compare these: a failed run has none of them
             metrics[srun.label] = {**failed_record(srun.spec, res), "overshoot_pct": math.nan,
-                                   "spool_reversals_per_s": math.nan,
+                                   "spool_cmd_reversals_per_s": math.nan,
                                    "peak_torque_nm": math.nan, "residual_vibration_m": math.nan}
         else:
             metrics[srun.label] = res.metrics

@@ -218,16 +218,16 @@ def judge(case: Case, result: RunResult | str) -> dict[str, Any]:
     elif recovery > LIMITS["recovery_s"]:
         why.append(f"back in the band {recovery:.2f} s after an event > {LIMITS['recovery_s']} s")
     noisy = spec.params.sim.sensor_noise > 0.0
-    sig = m["significant_spool_reversals_per_s"]
+    sig = m["significant_spool_cmd_reversals_per_s"]
     if noisy and sig > LIMITS["significant_reversals_per_s"]:
-        why.append(f"{sig:.1f} significant spool reversals/s")
+        why.append(f"{sig:.1f} significant spool command reversals/s")
     deviation = max((s["max_deviation_deg"] or 0.0) for s in m["segments"])
     return {"class": case.cls, "label": case.label, "pass": not why, "why": "; ".join(why),
             "settling_time_s": settle_worst, "settle_ratio": worst_ratio,
             "final_error_deg": m["final_error_deg"], "max_deviation_deg": deviation,
             "recovery_s": math.inf if recovery is None else recovery,
             "significant_reversals_per_s": sig,
-            "spool_reversals_per_s": m["spool_reversals_per_s"],
+            "spool_cmd_reversals_per_s": m["spool_cmd_reversals_per_s"],
             "min_move_time_s": mmt, "status": m["status"]}
 
 

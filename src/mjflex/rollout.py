@@ -30,11 +30,16 @@ from mjflex.interface import Observation, Plant, SimulationError, StrokeError
 from mjflex.sensors import SensorModel
 from mjflex.timeline import PayloadChange, Timeline, TipForce, single_move
 
-__all__ = ["Trajectory", "RolloutTask", "rollout", "rollout_many", "SIGNALS", "RunCancelled"]
+__all__ = ["Trajectory", "RolloutTask", "rollout", "rollout_many", "SIGNALS", "READINGS",
+           "RunCancelled"]
 
-# Columns of the CSV contract, in order, then the extras.
+# Columns of the CSV contract, in order, then the extras: the plant's true state (``spool``
+# the valve's actual spool position), DESIGN "Cranes as built".
 SIGNALS = ("t", "theta", "theta_dot", "q1", "q1_dot", "tip_deflection", "spool", "torque",
            "p1", "p2")
+# What each tick's controller was given and gave, recorded beside the true state: the spool
+# command it held over the tick, and what it read from its sensors (DESIGN "Cranes as built").
+READINGS = ("spool_cmd", "theta_meas", "tip_deflection_meas", "p1_meas", "p2_meas")
 
 
 class RunCancelled(BaseException):
@@ -46,9 +51,12 @@ class RunCancelled(BaseException):
 class Trajectory:
     """One rollout: a numpy array per signal, sampled at every control tick.
 
-    ``spool[k]`` is the spool held over [t_k, t_k+1); the other signals are the plant's state at
-    t_k. ``extra`` holds the controller's diagnostics (T_v, s, z, ...) and ``y``. ``failure`` is
-    the message of a run that stopped early (diverged or left the stroke), else ``None``.
+    Every signal is the plant's true state at t_k, ``spool[k]`` the valve's actual spool
+    position [m]. ``extra`` holds :data:`READINGS` (``spool_cmd[k]``: the command held over
+    [t_k, t_k+1); ``theta_meas`` .. ``p2_meas``: what the controller read at t_k), the target,
+    payload and root moment in force, ``y`` and the controller's diagnostics (T_v, s, z, ...).
+    ``failure`` is the message of a run that stopped early (diverged or left the stroke), else
+    ``None``.
     ``wall_time_s`` is the wall time of the loop it ran in (with ``meta["batch"]`` rollouts).
     ``timeline`` holds the moves (``theta_final`` is the first target) and the events.
     """
@@ -155,6 +163,7 @@ class _Run:
         self.rows = np.full((self.n_ticks + 1, len(SIGNALS)), np.nan)
         self.ys = np.full(self.n_ticks + 1, np.nan)
         self.timed = np.full((self.n_ticks + 1, 3), np.nan)  # theta_target, payload, root M
+        self.read = np.full((self.n_ticks + 1, len(READINGS)), np.nan)
         self.diag: dict[str, np.ndarray] = {}
         self.every = max(1, int(round(rate / frame_rate))) if frame_rate > 0 else 0
         n_frames = self.n_ticks // self.every + 1 if self.every else 0
@@ -187,7 +196,8 @@ class _Run:
         if k in self.moves:  # the controller is told each move, and plans it
             self.target = self.moves[k]
             ctrl.set_target(self.target)
-        spool = float(ctrl(self.sensors(obs)))
+        reading = self.sensors(obs)
+        spool = float(ctrl(reading))
         if k < self.n_ticks:  # events act over [t_k, t_k+1); the controller is not told
             for kind, value in self.actions.get(k, ()):
                 if kind == "payload":
@@ -197,7 +207,8 @@ class _Run:
                     self.task.plant.set_tip_force(*value)
         self.timed[k] = (self.target, self.payload, obs.root_moment)
         self.rows[k] = (obs.t, obs.theta, obs.theta_dot, obs.q1, obs.q1_dot,
-                        obs.tip_deflection, spool, obs.torque, obs.p1, obs.p2)
+                        obs.tip_deflection, obs.spool, obs.torque, obs.p1, obs.p2)
+        self.read[k] = (spool, reading.theta, reading.tip_deflection, reading.p1, reading.p2)
         self.ys[k] = obs.y
         diag = self.diag
         for key, value in ctrl.diagnostics.items():
@@ -238,8 +249,9 @@ class _Run:
         noise = sensors.noise_block(end - k)
         last, clamped, self.n_frames = run_ticks(
             *self.views, *law_arguments(law), sensors.sigma, sensors.resolution, noise,
-            self.rows, self.ys, self.timed, self.diag_block, self.frame_t, self.frame_boom,
-            self.frame_pin, self.base, self.every, self.n_frames, float(plant.data.time),
+            self.rows, self.read, self.ys, self.timed, self.diag_block, self.frame_t,
+            self.frame_boom, self.frame_pin, self.base, self.every, self.n_frames,
+            float(plant.data.time),
             float(self.target), float(self.payload), k, end)
         if last < end - 1:  # stopped at a tick the plant may fail: the unread draws go back
             sensors.give_back(noise[last + 1 - k:])
@@ -271,7 +283,10 @@ class _Run:
         rows, ys = self.rows[:k + 1], self.ys[:k + 1]
         signals = {name: rows[:, i].copy() for i, name in enumerate(SIGNALS)}
         extra = {"theta_target": self.timed[:k + 1, 0].copy(),
-                 "spool_cmd": signals["spool"].copy(), "payload": self.timed[:k + 1, 1].copy(),
+                 "spool_cmd": self.read[:k + 1, 0].copy(),
+                 "payload": self.timed[:k + 1, 1].copy(),
+                 **{name: self.read[:k + 1, i].copy() for i, name in enumerate(READINGS)
+                    if i > 0},
                  "root_moment": self.timed[:k + 1, 2].copy(),
                  "y": ys, **{key: v[:k + 1] for key, v in self.diag.items()}}
         f = self.n_frames
@@ -288,6 +303,7 @@ class _Run:
                   "tick_loop": self.compiled, "batch": batch,
                   "failure_kind": self.failure_kind,
                   "end_stop_time_s": float(getattr(plant, "end_stop_time", 0.0)),
+                  "end_stop_energy_j": float(getattr(plant, "end_stop_energy", 0.0)),
                   "hydraulic_energy_j": float(getattr(plant, "hydraulic_energy", 0.0))},
             timeline=task.timeline)
 

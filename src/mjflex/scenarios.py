@@ -81,8 +81,9 @@ def _fig5(m: dict[str, Metrics]) -> tuple[str, str]:
         checks.append((_ts(b) < _ts(a) and b["peak_torque_nm"] > a["peak_torque_nm"],
                        f"{plant}: B faster with {b['peak_torque_nm'] / 1e3:.0f} vs "
                        f"{a['peak_torque_nm'] / 1e3:.0f} kN·m"))
-        rev = max(a["spool_reversals_per_s"], b["spool_reversals_per_s"])
-        checks.append((rev <= 5.0, f"{plant}: spool reversals {rev:.1f}/s (no chatter: <= 5)"))
+        rev = max(a["spool_cmd_reversals_per_s"], b["spool_cmd_reversals_per_s"])
+        checks.append((rev <= 5.0,
+                       f"{plant}: spool command reversals {rev:.1f}/s (no chatter: <= 5)"))
     return _verdict(checks)
 
 
@@ -92,8 +93,8 @@ def _robust(m: dict[str, Metrics], prefix: str) -> list[tuple[bool, str]]:
         lo, hi = m[f"{prefix} m_p 0 / {plant}"], m[f"{prefix} m_p 600 / {plant}"]
         checks.append((_ts(lo) < 3.0 and _ts(hi) < 3.0,
                        f"{plant}: m_p 0 {_fmt_ts(lo)}, 600 {_fmt_ts(hi)} (< 3 s)"))
-        rev = max(lo["spool_reversals_per_s"], hi["spool_reversals_per_s"])
-        checks.append((rev <= 5.0, f"{plant}: spool reversals {rev:.1f}/s (<= 5)"))
+        rev = max(lo["spool_cmd_reversals_per_s"], hi["spool_cmd_reversals_per_s"])
+        checks.append((rev <= 5.0, f"{plant}: spool command reversals {rev:.1f}/s (<= 5)"))
     return checks
 
 

@@ -89,19 +89,21 @@ def law_tick(kind, arm, design, cyl, built, gain, x, mem, scalars, crane, table,
 
 
 @jit(nogil=True)
-def run_ticks(step1, step2, model, data, cyl, state, spool, length, velocity, ctrl, bias, act,
-              dt, n_steps,
+def run_ticks(step1, step2, model, data, cyl, state, spool, length, velocity, ctrl, bias,
+              sensordata, act, dt, n_steps,
               qpos, qvel, theta_q, theta_v, flex_q, flex_v, seg, proj, w, wd, moment, moment_k,
               root_k, root_c,
               warning, bad, max_hinge, max_speed, y_lo, y_hi,
               xpos, site_xpos, bodies, pin, base,
               kind, arm, design, lcyl, built, gain, x, mem, scalars, crane, table,
               sigma, step, noise,
-              rows, ys, timed, diag, frame_t, frame_boom, frame_pin, frame_base, every,
+              rows, read, ys, timed, diag, frame_t, frame_boom, frame_pin, frame_base, every,
               frame, t, target, payload, k0, k1):
     """Ticks ``k0`` .. ``k1`` − 1 (module docstring); the arguments are the plant's
     (:meth:`~mjflex.mujoco_plant.MujocoPlant.loop_views`), the law's (:func:`law_arguments`),
-    the sensors' (σ, steps, the chunk's noise block) and the rollout's arrays, then the frame
+    the sensors' (σ, steps, the chunk's noise block) and the rollout's arrays (``rows``: the
+    true state of :data:`~mjflex.rollout.SIGNALS`, ``read``: :data:`~mjflex.rollout.READINGS`,
+    the command and what the sensors read), then the frame
     count, the plant time ``t`` [s] at tick k0, the target and payload in force.
 
     Returns (k, clamped, frame): the tick whose physics ran last (k1 − 1, or the first tick
@@ -114,7 +116,7 @@ def run_ticks(step1, step2, model, data, cyl, state, spool, length, velocity, ct
     obs = observe_chain(qpos, qvel, theta_q, theta_v, flex_q, flex_v, seg, proj, w, wd,
                         state[0], cyl[0], length, moment, a, moment_k, root_k, root_c)
     while True:
-        theta, thd, q1, q1d, tip, p1, p2, y, torque, _, root, _, _ = obs
+        theta, thd, q1, q1d, tip, p1, p2, y, torque, x_v, root, _, _ = obs
         m_theta, m_tip, m_p1, m_p2 = read_sensors(sigma, step, noise[k - k0], theta, tip, p1,
                                                   p2)
         u = law_tick(kind, law[0], law[1], law[2], law[3], gain, x, mem, scalars, law[4], table,
@@ -122,7 +124,9 @@ def run_ticks(step1, step2, model, data, cyl, state, spool, length, velocity, ct
         timed[k, 0], timed[k, 1], timed[k, 2] = target, payload, root
         r = rows[k]
         r[0], r[1], r[2], r[3], r[4], r[5] = t, theta, thd, q1, q1d, tip
-        r[6], r[7], r[8], r[9] = u, torque, p1, p2
+        r[6], r[7], r[8], r[9] = x_v, torque, p1, p2
+        m = read[k]
+        m[0], m[1], m[2], m[3], m[4] = u, m_theta, m_tip, m_p1, m_p2
         ys[k] = y
         if every > 0 and k % every == 0:
             frame_t[frame] = t
@@ -135,7 +139,7 @@ def run_ticks(step1, step2, model, data, cyl, state, spool, length, velocity, ct
             frame += 1
         spool[0] = u
         clamped += run_steps(step1, step2, model, data, cyl, state, spool, length, velocity,
-                             ctrl, bias, act, dt, n_steps)
+                             ctrl, bias, sensordata, act, dt, n_steps)
         t = time_after(t, dt, n_steps)
         if k == k1 - 1:
             return k, clamped, frame
@@ -170,7 +174,8 @@ if HAVE_NUMBA:
 
     @numba.njit(cache=CACHE_DIR is not None, nogil=True, parallel=True, error_model="numpy")
     def step_observe_batch(step1, step2, models, datas, cyls, states, spools, lengths,
-                           velocities, ctrls, biases, acts, dt, n_steps, qpos, qvel, theta_q,
+                           velocities, ctrls, biases, sensordatas, acts, dt, n_steps, qpos, qvel,
+                           theta_q,
                            theta_v, flex_q, flex_v, seg, proj, w, wd, moment, moment_k, root_k,
                            root_c, warnings, bad, max_hinge, max_speed, y_lo, y_hi, commands,
                            t0, target, prev_tip, rate, u, weights, clamped, out):
@@ -191,7 +196,7 @@ if HAVE_NUMBA:
             spools[b][0] = commands[b]
             clamped[b] = run_steps(step1, step2, models[b], datas[b], cyls[b], states[b],
                                    spools[b], lengths[b], velocities[b], ctrls[b], biases[b],
-                                   acts[b], dt[b], n_steps[b])
+                                   sensordatas[b], acts[b], dt[b], n_steps[b])
             values = observe_chain(qpos[b], qvel[b], theta_q[b], theta_v[b], flex_q[b],
                                    flex_v[b], seg[b], proj[b], w[b], wd[b], states[b][0],
                                    cyls[b][0], lengths[b], moment[b], a, moment_k[b],
@@ -221,8 +226,9 @@ class ObservedBatch:
 
     # loop_views' positions of what the batch reads per plant
     _LISTS = {"cyls": 4, "states": 5, "spools": 6, "lengths": 7, "velocities": 8, "ctrls": 9,
-              "biases": 10, "acts": 11, "qpos": 14, "qvel": 15, "flex_q": 18, "flex_v": 19,
-              "seg": 20, "proj": 21, "w": 22, "wd": 23, "moment": 24, "warnings": 28}
+              "biases": 10, "sensordatas": 11, "acts": 12, "qpos": 15, "qvel": 16, "flex_q": 19,
+              "flex_v": 20, "seg": 21, "proj": 22, "w": 23, "wd": 24, "moment": 25,
+              "warnings": 29}
     CHECKED, STOP, TIME, COST = 13, 14, 15, 16  # columns of the values after observe_chain's
 
     def __init__(self, plants: list) -> None:
@@ -239,12 +245,12 @@ class ObservedBatch:
         self._args = (
             self._fns[0], self._fns[1], self._models, self._datas, lists["cyls"],
             lists["states"], lists["spools"], lists["lengths"], lists["velocities"],
-            lists["ctrls"], lists["biases"], lists["acts"], col(12, float), col(13, np.int64),
-            lists["qpos"], lists["qvel"], col(16, np.int64), col(17, np.int64), lists["flex_q"],
-            lists["flex_v"], lists["seg"], lists["proj"], lists["w"], lists["wd"],
-            lists["moment"], col(25, np.int64), col(26, float), col(27, float),
-            lists["warnings"], col(29, np.int64), col(30, float), col(31, float),
-            col(32, float), col(33, float))
+            lists["ctrls"], lists["biases"], lists["sensordatas"], lists["acts"], col(13, float),
+            col(14, np.int64), lists["qpos"], lists["qvel"], col(17, np.int64),
+            col(18, np.int64), lists["flex_q"], lists["flex_v"], lists["seg"], lists["proj"],
+            lists["w"], lists["wd"], lists["moment"], col(26, np.int64), col(27, float),
+            col(28, float), lists["warnings"], col(30, np.int64), col(31, float),
+            col(32, float), col(33, float), col(34, float))
         self.clamped = np.zeros(len(plants), dtype=np.int64)
         self.values = np.zeros((len(plants), 17))
 

@@ -336,7 +336,7 @@ class FlexBoomEnv(gymnasium.Env):
                 else:
                     self.plant.set_tip_force(*value)
         if self._logged:
-            self._rows[self._k, 6] = u * self._spool_max
+            self._cmd[self._k] = u * self._spool_max
             self._timed[self._k, 1] = self._payload
         self.plant.command(u * self._spool_max)
 
@@ -390,13 +390,14 @@ class FlexBoomEnv(gymnasium.Env):
     def _start_log(self) -> None:
         n = self._n_ticks + 1
         self._rows = np.full((n, len(SIGNALS)), np.nan)
+        self._cmd = np.full(n, np.nan)  # the spool command held over each tick [m]
         self._timed = np.full((n, 4), np.nan)  # theta_target, payload, root_moment, y
         self._every = max(1, int(round(self._rate / _FRAME_RATE)))
         self._frames: tuple[list, list, list] = ([], [], [])
         self._log_tick(0, self._true)
 
     def _log_tick(self, k: int, o: Observation) -> None:
-        self._rows[k] = (o.t, o.theta, o.theta_dot, o.q1, o.q1_dot, o.tip_deflection, np.nan,
+        self._rows[k] = (o.t, o.theta, o.theta_dot, o.q1, o.q1_dot, o.tip_deflection, o.spool,
                          o.torque, o.p1, o.p2)
         self._timed[k] = (self._target, self._payload, o.root_moment, o.y)
         if k % self._every == 0:
@@ -405,8 +406,9 @@ class FlexBoomEnv(gymnasium.Env):
                 store.append(value)
 
     def trajectory(self, controller: str = "policy") -> Trajectory:
-        """The episode so far (the plant's true state at every tick; ``spool`` the command held
-        over it, the last one repeated) as a :class:`~mjflex.rollout.Trajectory`, for
+        """The episode so far (the plant's true state at every tick, ``spool`` the valve's
+        actual spool; ``spool_cmd`` the command held over each tick, the last one repeated) as
+        a :class:`~mjflex.rollout.Trajectory`, for
         :func:`mjflex.metrics.compute_metrics` and :mod:`mjflex.recording`. Needs ``log = True``
         before ``reset``."""
         if not self._logged:
@@ -414,10 +416,11 @@ class FlexBoomEnv(gymnasium.Env):
         ep, plant, failure = self._episode, self.plant, self._failure
         k = self._k if failure is None else self._k - 1  # a failed tick has no state
         rows, timed = self._rows[:k + 1].copy(), self._timed[:k + 1].copy()
-        rows[k, 6] = rows[k - 1, 6] if k else 0.0
+        cmd = self._cmd[:k + 1].copy()
+        cmd[k] = cmd[k - 1] if k else 0.0
         timed[k, 1] = self._payload
         signals = {name: rows[:, i] for i, name in enumerate(SIGNALS)}
-        extra = {"theta_target": timed[:, 0], "spool_cmd": rows[:, 6].copy(),
+        extra = {"theta_target": timed[:, 0], "spool_cmd": cmd,
                  "payload": timed[:, 1], "root_moment": timed[:, 2], "y": timed[:, 3]}
         t, boom, pin = self._frames
         kind = None if failure is None else (
@@ -433,6 +436,7 @@ class FlexBoomEnv(gymnasium.Env):
                              "base": self._base},
                   "compiled": bool(plant.compiled), "batch": 1, "failure_kind": kind,
                   "end_stop_time_s": plant.end_stop_time,
+                  "end_stop_energy_j": plant.end_stop_energy,
                   "hydraulic_energy_j": plant.hydraulic_energy},
             timeline=ep.timeline)
 

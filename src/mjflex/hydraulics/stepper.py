@@ -44,8 +44,8 @@ from mjflex.hydraulics.valve import orifice_factors, valve_flows
 from mjflex.params import HydraulicParams
 
 __all__ = ["CYLINDER_DTYPE", "STATE_FIELDS", "P1", "P2", "SPOOL", "SPOOL_RATE", "SUPPLY",
-           "ENERGY", "STOP_TIME", "cylinder_record", "cylinder_step", "chamber_rates",
-           "rod_force", "rod_damping", "rest_state"]
+           "ENERGY", "STOP_TIME", "STOP_ENERGY", "cylinder_record", "cylinder_step",
+           "chamber_rates", "rod_force", "rod_damping", "rest_state"]
 
 # Every constant a compiled core needs about one cylinder, by name (SI units).
 CYLINDER_DTYPE = np.dtype([
@@ -68,15 +68,22 @@ CYLINDER_DTYPE = np.dtype([
     ("stribeck_velocity", "f8"), ("friction_viscous", "f8"),  # m/s, N·s/m
     ("friction_smoothing", "f8"),                       # m/s
     ("end_stop_stiffness", "f8"), ("end_stop_damping", "f8"),  # N/m (0 = off), N·s/m
+    ("stop_constraint", "f8"),                          # 1: the stops are MuJoCo limit
+    # constraints (mjflex.stop_constraints, the MuJoCo plants), not part of rod_force
+    ("stop_sensor", "f8"),                              # sensordata address of the stop's
+    # limit force, -1: none
     ("counterbalance", "f8"),                           # 1 = bore-side counterbalance valve
     ("counterbalance_pressure", "f8"), ("counterbalance_pilot_ratio", "f8"),
     ("counterbalance_band", "f8"),                      # Pa, -, Pa
 ])
 
 # The cylinder's own state, in this order: chamber pressures [Pa], spool position [m] and rate
-# [m/s], supply pressure [Pa], energy the supply delivered [J], time on an end stop [s].
-STATE_FIELDS = ("p1", "p2", "spool", "spool_rate", "supply", "energy", "stop_time")
-P1, P2, SPOOL, SPOOL_RATE, SUPPLY, ENERGY, STOP_TIME = range(len(STATE_FIELDS))
+# [m/s], supply pressure [Pa], energy the supply delivered [J], time on an end stop [s], energy
+# the end stops absorbed [J] (the work of the mechanism on them; negative while they give back
+# what their compliance stored).
+STATE_FIELDS = ("p1", "p2", "spool", "spool_rate", "supply", "energy", "stop_time",
+                "stop_energy")
+P1, P2, SPOOL, SPOOL_RATE, SUPPLY, ENERGY, STOP_TIME, STOP_ENERGY = range(len(STATE_FIELDS))
 
 _FROM_PARAMS = ("area_bore", "area_rod", "flow_gain", "supply_pressure", "tank_pressure",
                 "leakage", "beta_e", "dead_volume", "valve_bandwidth", "valve_damping",
@@ -97,6 +104,8 @@ def cylinder_record(hyd: HydraulicParams, geometry: CylinderGeometry) -> np.void
     rec["valve_model"] = valve_model_code(hyd.valve_model)
     for name in ("y_min", "y_max", "l0", "l1", "alpha"):
         rec[name] = getattr(geometry, name)
+    rec["stop_constraint"] = 0.0
+    rec["stop_sensor"] = -1.0
     return rec[()]
 
 
@@ -165,9 +174,14 @@ def chamber_rates(c, p1: float, p2: float, opening: float, ps: float, y: float,
 @jit
 def rod_force(c, p1: float, p2: float, y: float, y_dot: float) -> float:
     """Force along the cylinder [N], + extending: Eq. 19 plus the seal friction (Stribeck) and
-    the end stops."""
-    stop = end_stop_force(y, y_dot, c["y_min"], c["y_max"], c["end_stop_stiffness"],
-                          c["end_stop_damping"])
+    the end stops (where they are MuJoCo limit constraints, ``stop_constraint``, only their
+    damper: the constraint holds their stiffness)."""
+    if c["stop_constraint"] == 0.0:
+        stop = end_stop_force(y, y_dot, c["y_min"], c["y_max"], c["end_stop_stiffness"],
+                              c["end_stop_damping"])
+    else:  # the constraint holds the stop's stiffness; its damper acts here, implicitly
+        stop = end_stop_slope(y, y_dot, c["y_min"], c["y_max"], c["end_stop_stiffness"],
+                              c["end_stop_damping"]) * y_dot
     friction = stribeck_friction(y_dot, c["friction_coulomb"], c["friction_static"],
                                  c["stribeck_velocity"], c["friction_viscous"],
                                  c["friction_smoothing"])
