@@ -167,6 +167,7 @@ def test_euler_maclaurin_end_correction_explains_the_root_hinges():
     assert np.max(np.abs(err.sag)) < 2e-4
 
 
+@pytest.mark.reference
 def test_twenty_links_fit_better_than_ten():
     b20 = P.replace(links=20).boom
     t20 = chain_tuning.tune_hinge_scales(b20)
@@ -178,14 +179,17 @@ def test_twenty_links_fit_better_than_ten():
 
 def _assert_stored(boom, fresh):
     # the generator's stored fit for the paper's boom is this fit (regenerate _STORED_FITS
-    # from tune_hinge_scales(boom).coefficients and .worst if this fails): same scales to 1e-6
-    # (an optimizer's last digits may differ between platforms; on this one they are equal)
+    # from tune_hinge_scales(boom).coefficients and .worst if this fails). A fresh fit moves on
+    # another machine: under OPENBLAS_CORETYPE = SandyBridge/Prescott/Zen and numpy's baseline
+    # SIMD kernels the scales moved by at most 1.5e-8 relative and the worst error by 3.4e-8
+    # (N = 20; N = 10: 1.3e-9, 1.2e-8); ~13x those
     dist = chain_tuning.hinge_distribution(boom)
     assert dist.kind == "fitted" and dist.reason.startswith("stored fit")
-    np.testing.assert_allclose(dist.scales, fresh.scales, rtol=1e-6)
-    assert dist.worst == pytest.approx(fresh.worst, rel=1e-4)
+    np.testing.assert_allclose(dist.scales, fresh.scales, rtol=2e-7)
+    assert dist.worst == pytest.approx(fresh.worst, rel=5e-7)
 
 
+@pytest.mark.reference
 def test_stored_fit_for_ten_links_is_a_fresh_fit(tuned):
     _assert_stored(BOOM, tuned)
 

@@ -185,8 +185,10 @@ def test_undamped_chain_with_a_5khz_controller_settles():
 def test_undamped_chain_at_1khz_is_unstable_even_with_the_observer():
     # The ~600 Hz chain/oil-column mode lies above the 500 Hz Nyquist frequency of 1 kHz.
     res = _run({"structural_damping": 0.0})
-    # the paper's 600 MPa then drives the piston through its end stop (the 5 % over-travel guard)
-    assert res.metrics["status"] == "diverged" and "through its end stop" in res.trajectory.failure
+    # the paper's 600 MPa then drives the piston into its end stop, where it stays (the stop
+    # holds it: measured 4.2 s on the stop, ending 30 deg off the target)
+    assert res.metrics["status"] == "end_stop" and res.trajectory.failure is None
+    assert res.metrics["settling_time_s"] is None and res.metrics["end_stop_time_s"] > 1.0
 
 
 def test_raw_states_on_the_undamped_chain_fail():
@@ -200,10 +202,10 @@ def test_raw_states_on_the_undamped_chain_fail():
 
 
 def test_raw_states_fail_off_nominal_where_the_observer_works():
-    # Default damping, m_p = 600 kg: raw states run into the end stop (and through it: 600 MPa);
+    # Default damping, m_p = 600 kg: raw states run into the end stop (held there at 600 MPa);
     # observer + ID: 1.15 s
     raw = _run({"payload": 600.0}, observer=False, identify=False)
-    assert raw.metrics["end_stop_time_s"] > 0.0 and "through its end stop" in raw.trajectory.failure
+    assert raw.metrics["status"] == "end_stop" and raw.metrics["settling_time_s"] is None
     est = _run({"payload": 600.0})
     assert est.metrics["settling_time_s"] < 1.5
     _as_measured(est, settling_time_s=1.149, overshoot_pct=5.93)

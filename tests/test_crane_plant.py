@@ -39,27 +39,24 @@ def test_a_valve_held_open_into_an_end_stop_goes_on_and_stays_within_its_complia
     assert_within_stop_compliance(plant, traj, p)
 
 
-@pytest.mark.parametrize("dissipation", [True, False], ids=["stop-damping", "none"])
-def test_the_stop_dissipates_the_impact(dissipation):
-    # realistic preset, pressed on its top stop: with the stop's damping and the seal friction
-    # the ringing after contact decays window by window to under 10 % of the impact rate in
-    # the last 0.25 s (measured 3.4 %); without them only the oil's leakage damps it (22 %)
+def test_the_stops_damper_takes_the_impact():
+    # realistic preset, driven into its top stop: the stop's damper (c_s = 2e6 N·s/m, with the
+    # seal friction) takes 27x what the stop alone keeps (measured 1601 J against 59 J: its
+    # spring gives back what it stored); > 5x asserted. The boom's bending mode, rung by the
+    # impact, then lifts the piston off the stop every cycle (0.5 % structural damping), so
+    # θ̇ rings for seconds with or without the damper (40-100 % of the impact rate)
+    def stop_energy(p):
+        plant = MujocoPlant(p)
+        traj = rollout(plant, HeldValve(1e-3), theta0=math.radians(60),
+                       theta_final=math.radians(60), duration=3.0)
+        assert traj.failure is None and plant.end_stop_time > 0.5
+        return plant.end_stop_energy
+
     p = PRESETS["realistic"]
-    if not dissipation:
-        p = p.replace(end_stop_damping=0.0, friction_coulomb=0.0, friction_static=0.0,
-                      friction_viscous=0.0)
-    plant = MujocoPlant(p)
-    traj = rollout(plant, HeldValve(1e-3), theta0=math.radians(60), theta_final=math.radians(60),
-                   duration=3.0)
-    g = plant.geometry
-    contact = float(traj.t[np.argmax(traj.y > g.y_max)])
-    impact = float(np.max(np.abs(traj.theta_dot)))
-    edges = np.arange(contact + 0.25, 3.0, 0.25)
-    peaks = [float(np.max(np.abs(traj.theta_dot[(traj.t >= a) & (traj.t < a + 0.25)])))
-             for a in edges]
-    assert (peaks[-1] < 0.1 * impact) == dissipation
-    if dissipation:
-        assert all(b < a for a, b in zip(peaks, peaks[1:], strict=False))
+    damped = stop_energy(p)
+    spring = stop_energy(p.replace(end_stop_damping=0.0, friction_coulomb=0.0,
+                                   friction_static=0.0, friction_viscous=0.0))
+    assert 0.0 <= spring and damped > 5.0 * spring
 
 
 def test_without_end_stops_leaving_the_stroke_still_ends_the_run():
