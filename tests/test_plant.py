@@ -107,16 +107,22 @@ def beam_runs():
 
 
 def test_hub_mount_mujoco_matches_analytic(hub_runs):
-    """Hub mount vs the one-mode model with R_1 = 0, same spool: θ within 0.2°, tip oscillation
-    frequency within 3 %, amplitude envelope (0.25 s windows) within 15 % over 5 s.
-    Measured: 0.16°, 0.5 %, 1 %."""
+    """Hub mount vs the one-mode model with R_1 = 0, same spool, 5 s.
+
+    Measured: θ differs by up to 0.153°; the chain's tip oscillates 0.552 % slower
+    (frequency after 2 s); the amplitude envelopes (0.25 s windows) differ by up to 7.3 %.
+    Their spread over nearby parameters (EI +1 %, the timestep halved, the payload +1e-9):
+    θ 0.153-0.154°, frequency -0.516 % to -0.552 %, envelope 6.5-7.3 % (over the payloads
+    0-600 kg and β_e 1e9-2e9, which these runs do not use, the frequency ranges from +0.03 %
+    to -0.71 % and the envelope to 27 %). Asserted: θ < 0.2° (1.3x), the frequency
+    -0.55 ± 0.2 % (5x the 0.04-point spread), the envelope < 11 % (1.5x)."""
     mj, an = hub_runs
     assert mj.failure is None and an.failure is None
     assert np.degrees(np.max(np.abs(mj.theta - an.theta))) < 0.2
-    assert frequency(mj.t, mj.tip_deflection) == pytest.approx(
-        frequency(an.t, an.tip_deflection), rel=0.03)
+    offset = frequency(mj.t, mj.tip_deflection) / frequency(an.t, an.tip_deflection) - 1.0
+    assert offset == pytest.approx(-5.5e-3, abs=2e-3)
     ratio = envelope(mj.t, mj.tip_deflection, 0, 5) / envelope(an.t, an.tip_deflection, 0, 5)
-    assert np.all(np.abs(ratio - 1) < 0.15), ratio
+    assert np.all(np.abs(ratio - 1) < 0.11), ratio
 
 
 def test_beam_mount_mujoco_matches_analytic_while_the_valve_is_open(beam_runs):
