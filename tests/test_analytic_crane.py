@@ -58,8 +58,9 @@ def test_realistic_valve_held_open_30_to_60_deg_agrees_with_the_mujoco_chain(rea
     """Same valve, reliefs, counterbalance, pump and friction on both plants, so they differ only
     by the boom: the N = 10 chain against one assumed mode. On the paper preset's open loop that
     difference is 0.15 deg in θ, 0.55 % in the tip frequency and 2.2-2.5 % of the pressure swing
-    (7-13 % at P_s = 6 MPa). Bounds: the time to reach 60 deg within 2 % (measured 0.06 %:
-    1.570 / 1.571 s), θ(t) until then within 0.1 deg (measured 0.024 deg), the chamber
+    (7-13 % at P_s = 6 MPa). Bounds (measured, and over payload -1 %, β_e +1 %, EI -1 %): the
+    time to reach 60 deg within 0.3 % (0.064 % each: 1.570 / 1.571 s), θ(t) until then within
+    0.05 deg (0.024 deg), the chamber
     pressures within 10 % of their swing over the move (measured 6.0 % bore, 4.2 % rod, both in
     the first 0.1 s as the spool opens and the boom rings against the oil column) and within
     0.15 MPa once that start transient has decayed, t >= 0.8 s (measured 0.072 MPa)."""
@@ -68,9 +69,9 @@ def test_realistic_valve_held_open_30_to_60_deg_agrees_with_the_mujoco_chain(rea
     t_mj = mj.t[np.argmax(mj.theta >= THF)]
     t_an = an.t[np.argmax(an.theta >= THF)]
     assert 1.0 <= t_mj <= 2.0
-    assert t_an == pytest.approx(t_mj, rel=0.02)
+    assert t_an == pytest.approx(t_mj, rel=3e-3)
     move = mj.t <= min(t_mj, t_an)
-    assert np.degrees(np.max(np.abs(mj.theta[move] - an.theta[move]))) < 0.1
+    assert np.degrees(np.max(np.abs(mj.theta[move] - an.theta[move]))) < 0.05
     late = move & (mj.t >= 0.8)
     for sig in ("p1", "p2"):
         a, b = getattr(mj, sig)[move], getattr(an, sig)[move]
@@ -79,14 +80,14 @@ def test_realistic_valve_held_open_30_to_60_deg_agrees_with_the_mujoco_chain(rea
 
 
 def test_realistic_tip_oscillation_after_the_valve_closes_agrees(realistic_runs):
-    """After the valve closes at 60 deg: the tip frequency within 3 % (measured 0.27 %: one
-    mode is ~1 % stiff with a tip mass, the chain within 0.1 % of the beam) and the amplitude
-    envelope (0.25 s windows) within 15 % (measured 8.2 %), the paper preset's bounds
-    (tests/test_plant.py)."""
+    """After the valve closes at 60 deg: the tip frequency within 0.6 % (measured -0.27 %,
+    -0.23 % over payload -1 %, β_e +1 %, EI -1 %; one mode is ~1 % stiff with a tip mass, the
+    chain within 0.1 % of the beam) and the amplitude envelope (0.25 s windows) within 15 %
+    (measured 8.2 %, 7.1-9.5 % over the same changes)."""
     mj, an = realistic_runs
     t_close = mj.t[np.argmax(mj.spool_cmd == 0.0)]
     assert frequency(mj.t, mj.tip_deflection) == pytest.approx(
-        frequency(an.t, an.tip_deflection), rel=0.03)
+        frequency(an.t, an.tip_deflection), rel=6e-3)
     t0 = math.ceil(t_close / 0.25) * 0.25
     ratio = envelope(mj.t, mj.tip_deflection, t0, 5) / envelope(an.t, an.tip_deflection, t0, 5)
     assert np.all(np.abs(ratio - 1) < 0.15), ratio
@@ -257,9 +258,9 @@ def test_a_held_tip_force_deflects_the_tip_by_the_cantilever_formula():
     the one-mode model's static tip compliance is C1²/(EI D1) = 12/(β1 l)⁴ l³/(3EI), 2.9 %
     short (the Ritz error of one assumed mode for a tip load; docs/validation.md gives 1.6-2.1 %
     for the payload's and the boom's weight together). So within 4 % of the beam, and equal to
-    the one-mode value to 0.1 % (what is left of the ringing; measured 2e-5). The root
-    moment changes by
-    EI φ1''(0) Δq1 = (4/(β1 l)²) P_n l, the one-mode model's 13.8 % excess at the root."""
+    the one-mode value to 2e-4 (what is left of the ringing; measured -2.0e-5 for both: 10x).
+    The root moment changes by EI φ1''(0) Δq1 = (4/(β1 l)²) P_n l, the one-mode model's
+    13.8 % excess at the root."""
     p = Params().replace(structural_damping=0.2)
     plant = AnalyticPlant(p)
     theta0, force = math.radians(45), 2.0e3
@@ -278,10 +279,10 @@ def test_a_held_tip_force_deflects_the_tip_by_the_cantilever_formula():
     deflection = float(np.mean(tip)) - arm.equilibrium(float(np.mean(theta))).tip_deflection
     beam = force * b.length**3 / (3 * b.EI)
     assert 0.96 * beam <= deflection <= beam
-    assert deflection == pytest.approx(12 / BETA1L**4 * beam, rel=1e-3)
+    assert deflection == pytest.approx(12 / BETA1L**4 * beam, rel=2e-4)
     gravity_root = arm.arm.root_moment(arm.equilibrium(float(np.mean(theta))).q1)
     assert float(np.mean(root)) - gravity_root == pytest.approx(
-        4 / BETA1L**2 * force * b.length, rel=1e-3)
+        4 / BETA1L**2 * force * b.length, rel=2e-4)
     assert abs(float(np.mean(theta)) - theta0) < math.radians(1.0)
     assert obs0.root_moment < 0.0  # the weight bends it down, as on the chain's first hinge
 
