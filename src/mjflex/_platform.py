@@ -1,7 +1,7 @@
 """What the last bits of a numerical result depend on besides the inputs: the kernels.
 
 A fit or a design computed on one machine may differ from the same computation on another in
-the last bits (docs/errata.md has none of this; benchmarks/reference_spread.py measures it):
+the last bits (benchmarks/reference_spread.py measures by how much):
 numpy picks its SIMD kernels of ``sin``/``cos``/``exp`` by the CPU, OpenBLAS (numpy's and
 SciPy's) picks its linear-algebra kernel by the CPU or ``OPENBLAS_CORETYPE``. A result kept on
 disk for later runs (:mod:`mjflex.chain_tuning`'s fits) is keyed on :func:`fingerprint`, so a

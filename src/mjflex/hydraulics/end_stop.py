@@ -1,4 +1,5 @@
-"""End stops of the cylinder: a stroke end stops the piston, whatever the force.
+"""End stops of the cylinder: a stroke end stops the piston, whatever the force (ERRATA:
+"End stops that stop", docs/errata.md#choice-end-stops).
 
 A real piston meets the cylinder head or the bottom and stops; the run goes on (status
 ``end_stop``). Each stop acts on the penetration δ (δ = y_min − y below the stroke, y − y_max
