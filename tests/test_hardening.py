@@ -116,14 +116,14 @@ REFUSALS = [
      "held in memory and written together), got 120000"),
     (["bench", "--duration", "1e9"], "--duration must be <= 3600 s"),
     # numbers: physically meaningless values, with the reason, blaming what was typed
-    (["simulate", "--set", "beta_e=1"], "beta_e must be within 1e+07-1e+11 Pa (below it the oil "
-                                        "is not a liquid"),
-    (["simulate", "--set", "leakage=1"], "leakage must be <= 3.33e-10 m⁵/(N·s) here: above it "
-                                         "the chamber's leakage time constant"),
-    (["modes", "--set", "EI=1e-300"], "EI must be >= 1.88e+06 N·m² for this boom"),
+    (["simulate", "--set", "beta_e=1"], "beta_e must be >= 1e+07 Pa (below it the oil is not a "
+                                        "liquid"),
+    (["simulate", "--set", "leakage=1e-9"], "leakage must be <= 3.33e-10 m⁵/(N·s) here: above it "
+                                            "the chamber's leakage time constant"),
+    (["modes", "--set", "EI=1e5"], "EI must be >= 1.88e+06 N·m² for this boom"),
     (["modes", "--set", "payload=1e30"], "payload must be <= 100000 kg (100 t"),
     (["modes", "--set", "mass=1e-3"], "mass must be >= 0.0494 kg at EI 1e+08 N·m²"),
-    (["modes", "--set", "EI=1e14"], "EI must be <= 9.46e+11 N·m²"),
+    (["modes", "--set", "EI=1e12"], "EI must be <= 9.46e+11 N·m²"),
     (["simulate", "--set", "timestep=0.01"],
      "timestep must be <= the control tick 1/control_rate (0.001 s at control_rate 1000 Hz), "
      "got 0.01"),
@@ -296,14 +296,14 @@ SLOW_SWEEP = ["sweep", "--controller", "open-loop", "--duration", "3", "--worker
               "--set", "payload=" + ",".join(str(20 * i) for i in range(16))]
 
 
-def _interrupt_when(proc, ready, limit=120.0):
-    """SIGINT to ``proc`` once ``ready()``; its (exit status, stderr)."""
+def _interrupt_when(proc, ready, limit=120.0, signum=signal.SIGINT):
+    """``signum`` (SIGINT) to ``proc`` once ``ready()``; its (exit status, stderr)."""
     deadline = time.monotonic() + limit
     while not ready():
         assert proc.poll() is None, proc.communicate()
         assert time.monotonic() < deadline, "never got ready"
         time.sleep(0.05)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)
     _, err = proc.communicate(timeout=60)
     return proc.returncode, err
 
@@ -422,13 +422,16 @@ def test_reproduce_interrupted_while_writing_leaves_only_complete_files(capsys, 
     assert (tmp_path / "fig4.png").read_bytes().startswith(b"\x89PNG\r\n\x1a\n")
 
 
-def test_reproduce_sigint_exits_130_with_one_line(tmp_path):
+@pytest.mark.parametrize(("signum", "status", "word"), [(signal.SIGINT, 130, "interrupted"),
+                                                        (signal.SIGTERM, 143, "terminated")])
+def test_reproduce_sigint_exits_130_with_one_line(tmp_path, signum, status, word):
     proc = subprocess.Popen(mjflex("reproduce", "--out", str(tmp_path), "--duration", "2",
                                    "--workers", "1"), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-    code, err = _interrupt_when(proc, lambda: (tmp_path / outputs.LOCK_NAME).exists())
-    assert code == 130, err
-    one_line(err, "mjflex: interrupted: ")
+    code, err = _interrupt_when(proc, lambda: (tmp_path / outputs.LOCK_NAME).exists(),
+                                signum=signum)
+    assert code == status, err
+    one_line(err, f"mjflex: {word}: ")
     assert not [p for p in tmp_path.iterdir() if outputs.is_temporary(p)]
     assert not (tmp_path / outputs.LOCK_NAME).exists()
 
@@ -484,11 +487,11 @@ def test_a_bad_scheduler_is_one_line_within_a_bounded_time(capsys, address, matc
 
 # --- progress and the summary line -------------------------------------------------------------
 
-def test_sweep_progress_on_stderr_and_round_numbers(capsys):
+def test_sweep_progress_only_on_a_terminal_and_round_numbers(capsys):
     code, out, err = run(capsys, "sweep", "--plant", "analytic", "--duration", "2",
                          "--samples", "3", "--seed", "2")
     assert code == 0
-    assert "3/3" in err and "point" in err  # tqdm's bar
+    assert err == ""  # stderr is not a terminal here: no bar, no control characters
     line = out.strip().splitlines()[-1]
     assert line.startswith("3 points in ") and "worst: point " in line
     worst = line.partition("worst: ")[2]
@@ -499,3 +502,20 @@ def test_sweep_progress_on_stderr_and_round_numbers(capsys):
     code, out, err = run(capsys, "sweep", "--plant", "analytic", "--duration", "0.2",
                          "--samples", "2", "--quiet")
     assert code == 0 and out == "" and err == ""
+
+
+def test_the_sweep_progress_bar_is_drawn_on_a_terminal():
+    import io
+
+    from mjflex.sweep import Progress
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    for stream, drawn in ((Terminal(), True), (io.StringIO(), False)):
+        bar = Progress(3, stream)
+        for i in range(3):
+            bar(i, {"failed": i == 1})
+        bar.close()
+        assert ("3/3" in stream.getvalue() and "1 failed" in stream.getvalue()) is drawn

@@ -36,18 +36,20 @@ def test_every_field_has_unit_and_source(cls):
     ("name", "value", "match"),
     [
         ("payload", -5.0, r"payload must be >= 0 kg, got -5"),
-        ("mass", -1.0, r"mass must be > 0 kg, got -1"),
+        ("mass", -1.0, r"mass must be > 0 kg, got -1; accepted range \(0, 1e\+06\] kg$"),
         ("mass", 0.0, r"mass must be > 0"),
-        ("EI", 0.0, r"EI must be > 0 N·m², got 0"),
-        ("EI", -1e8, r"EI must be > 0"),
-        ("length", 0.0, r"length must be > 0"),
-        ("area_bore", 0.0, r"area_bore must be > 0"),
-        ("area_rod", -0.01, r"area_rod must be > 0"),
+        ("mass", 2e6, r"mass must be <= 1e\+06 kg, got 2e\+06"),
+        ("EI", 0.0, r"EI must be >= 0.01 N·m², got 0"),
+        ("EI", -1e8, r"EI must be >= 0.01"),
+        ("length", 0.0, r"length must be >= 0.1 m"),
+        ("area_bore", 0.0, r"area_bore must be >= 1e-06"),
+        ("area_rod", -0.01, r"area_rod must be >= 1e-07"),
         ("area_rod", 0.02, r"area_rod must be < area_bore"),
         ("area_rod", 0.03, r"area_rod must be < area_bore"),
-        ("beta_e", 0.0, r"beta_e must be > 0"),
-        ("supply_pressure", 0.0, r"supply_pressure must be > tank_pressure"),
-        ("supply_pressure", -1.0, r"supply_pressure must be > tank_pressure"),
+        ("beta_e", 0.0, r"beta_e must be >= 1e\+07 Pa \(below it the oil is not a liquid"),
+        ("supply_pressure", 0.0, r"supply_pressure must be >= 100000 Pa"),
+        ("supply_pressure", -1.0, r"supply_pressure must be >= 100000 Pa"),
+        ("leakage", 1.0, r"^leakage must be <= 1e-09 m⁵/\(N·s\), got 1; accepted range"),
         ("payload", math.nan, r"payload must be finite, got nan"),
         ("EI", math.inf, r"EI must be finite, got inf"),
         ("beta_e", -math.inf, r"beta_e must be finite"),
@@ -56,30 +58,30 @@ def test_every_field_has_unit_and_source(cls):
         ("links", 2.5, r"links must be an integer"),
         ("mount", "wall", r"mount must be one of hub, beam, got 'wall'"),
         ("theta_max", 0.1, r"theta_max must be > theta_min"),
-        ("timestep", 0.0, r"timestep must be > 0"),
+        ("timestep", 0.0, r"timestep must be >= 1e-07 s"),
         ("control_rate", 3000.0, r"control_rate must make"),
         ("pressure_clamp", 1, r"pressure_clamp must be true or false"),
         ("valve_model", "fast",
          r"valve_model must be one of ideal, first_order, second_order, got 'fast'"),
         ("valve_model", "secondorder", r"did you mean 'second_order'"),
-        ("valve_bandwidth", 0.0, r"valve_bandwidth must be > 0 Hz, got 0"),
-        ("valve_damping", 0.0, r"valve_damping must be > 0"),
-        ("spool_max", 0.0, r"spool_max must be > 0 m"),
+        ("valve_bandwidth", 0.0, r"valve_bandwidth must be >= 0.1 Hz, got 0"),
+        ("valve_damping", 0.0, r"valve_damping must be >= 0.01"),
+        ("spool_max", 0.0, r"spool_max must be >= 1e-06 m"),
         ("valve_deadband", 1e-3, r"valve_deadband must be < spool_max \(0.001 m\), got 0.001"),
         ("valve_deadband", -1e-5, r"valve_deadband must be >= 0 m"),
         ("relief_pressure", -1.0, r"relief_pressure must be >= 0 Pa, got -1"),
         ("relief_gain", 0.0, r"relief_gain must be > 0 m³/\(s·Pa\)"),
         ("pump_flow", -1e-3, r"pump_flow must be >= 0 m³/s, got -0.001"),
-        ("supply_volume", 0.0, r"supply_volume must be > 0 m³"),
+        ("supply_volume", 0.0, r"supply_volume must be >= 1e-06 m³"),
         ("main_relief_gain", -1.0, r"main_relief_gain must be > 0"),
         ("friction_coulomb", -1.0, r"friction_coulomb must be >= 0 N"),
         ("friction_viscous", math.inf, r"friction_viscous must be finite"),
-        ("stribeck_velocity", 0.0, r"stribeck_velocity must be > 0 m/s"),
-        ("friction_smoothing", 0.0, r"friction_smoothing must be > 0 m/s"),
+        ("stribeck_velocity", 0.0, r"stribeck_velocity must be >= 1e-06 m/s"),
+        ("friction_smoothing", 0.0, r"friction_smoothing must be >= 1e-07 m/s"),
         ("end_stop_stiffness", -1.0, r"end_stop_stiffness must be >= 0 N/m"),
         ("end_stop_damping", math.nan, r"end_stop_damping must be finite"),
         ("counterbalance", 1, r"counterbalance must be true or false"),
-        ("counterbalance_pilot_ratio", 0.0, r"counterbalance_pilot_ratio must be > 0"),
+        ("counterbalance_pilot_ratio", 0.0, r"counterbalance_pilot_ratio must be >= 0.1"),
         ("counterbalance_band", 0.0, r"counterbalance_band must be > 0 Pa"),
     ],
 )
@@ -107,20 +109,21 @@ def test_unknown_name_gets_a_suggestion_not_the_list():
     ("overrides", "match"),
     [
         # not a liquid / stiffer than steel
-        ({"beta_e": 1.0}, r"beta_e must be within 1e\+07-1e\+11 Pa \(below it the oil is not a "
-                          r"liquid.*got 1$"),
-        ({"beta_e": 5e11}, r"beta_e must be within .*stiffer than the cylinder's steel"),
+        ({"beta_e": 1.0}, r"beta_e must be >= 1e\+07 Pa \(below it the oil is not a "
+                          r"liquid.*got 1; accepted range \[1e\+07, 1e\+11\] Pa$"),
+        ({"beta_e": 5e11}, r"beta_e must be <= 1e\+11 Pa \(above it the oil would be stiffer than "
+                           r"the cylinder's steel"),
         # the chamber's leakage time constant below 10 physics steps
-        ({"leakage": 1.0}, r"^leakage must be <= 3.33e-10 m⁵/\(N·s\) here: above it the "
-                           r"chamber's leakage time constant .* = 3.33e-13 s would be shorter "
-                           r"than 10 physics steps"),
+        ({"leakage": 1e-9}, r"^leakage must be <= 3.33e-10 m⁵/\(N·s\) here: above it the "
+                            r"chamber's leakage time constant .* = 0.000333 s would be shorter "
+                            r"than 10 physics steps"),
         # a boom that cannot carry itself / the payload
-        ({"EI": 1e-300}, r"^EI must be >= 1.88e\+06 N·m² for this boom \(mass 468 kg, payload "
+        ({"EI": 1e5}, r"^EI must be >= 1.88e\+06 N·m² for this boom \(mass 468 kg, payload "
                          r"400 kg, length 10 m\): below it .* more than 10% of its length"),
         ({"payload": 1e30}, r"^payload must be <= 100000 kg \(100 t"),
-        ({"mass": 1e12}, r"^mass must be <= .* kg for this boom \(EI 1e\+08 N·m²"),
+        ({"mass": 1e5}, r"^mass must be <= .* kg for this boom \(EI 1e\+08 N·m²"),
         # the first bending mode not resolved by the timestep
-        ({"EI": 1e14}, r"^EI must be <= 9.46e\+11 N·m² at mass 468 kg, length 10 m and timestep "
+        ({"EI": 1e12}, r"^EI must be <= 9.46e\+11 N·m² at mass 468 kg, length 10 m and timestep "
                        r"0.0001 s: above it the boom's first bending mode"),
         ({"mass": 1e-3}, r"^mass must be >= 0.0494 kg at EI 1e\+08"),
         # informational only
@@ -147,15 +150,20 @@ def test_physically_meaningless_values_are_refused_with_the_reason(overrides, ma
         ({"area_rod": 0.03}, r"^area_rod must be < area_bore \(0.02 m²\), got 0.03$"),
         ({"theta_min": 2.0}, r"^theta_min must be < theta_max"),
         ({"length": 0.5}, r"^length must be > l1 \(1 m\), got 0.5$"),
-        ({"tank_pressure": 7e8}, r"^tank_pressure must be < supply_pressure \(6e\+08 Pa\)"),
         ({"spool_max": 1e-5, "valve_deadband": 1e-4}, r"^valve_deadband must be < spool_max"),
-        ({"dead_volume": 1e-12}, r"^dead_volume must be >= 4.5e-06 m³ at leakage 3e-12"),
+        ({"dead_volume": 2e-6}, r"^dead_volume must be >= 4.5e-06 m³ at leakage 3e-12"),
         ({"mass": 1e-3, "timestep": 5e-5}, r"^mass must be >= "),
     ],
 )
 def test_a_refusal_names_the_parameter_that_was_set(overrides, match):
     with pytest.raises(ParamError, match=match):
         Params().replace(**overrides)
+
+
+def test_the_tank_pressure_typed_is_blamed():
+    with pytest.raises(ParamError, match=r"^tank_pressure must be < supply_pressure \(5e\+06 Pa\), "
+                                         r"got 6e\+06$"):
+        Params().replace(supply_pressure=5e6).replace(tank_pressure=6e6)
 
 
 def test_the_parameter_set_last_is_blamed():

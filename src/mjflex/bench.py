@@ -43,16 +43,14 @@ def benchmark(spec: RunSpec, repeats: int = 3) -> dict[str, Any]:
     # Interleaved, best of each: this machine's speed drifts by tens of per cent over seconds,
     # so timing all closed loops first and then all bare runs would bias the ratio.
     closed, bare = first.trajectory.wall_time_s, float("inf")
-    results = [first]
-    for _ in range(repeats):
+    for _ in range(repeats):  # each run's trajectory dropped once timed: memory stays one run's
         bare = min(bare, bare_mujoco_seconds(spec, steps, 1))
-        results.append(run(spec))
-        closed = min(closed, results[-1].trajectory.wall_time_s)
+        closed = min(closed, run(spec).trajectory.wall_time_s)
     out: dict[str, Any] = {
         "controller": spec.controller,
         "preset": spec.preset,
-        "compiled": results[0].trajectory.meta.get("compiled"),  # the plant's physics loop
-        "tick_loop": results[0].trajectory.meta.get("tick_loop"),  # the controller's too
+        "compiled": first.trajectory.meta.get("compiled"),  # the plant's physics loop
+        "tick_loop": first.trajectory.meta.get("tick_loop"),  # the controller's too
         "duration_s": spec.duration,
         "steps": steps,
         "closed_loop_s": closed,

@@ -2,8 +2,9 @@
 
 Angles in degrees at this edge, SI units everywhere behind it. Bad input exits with status 2 and
 one line naming the offending value, never a traceback; a run that diverged or an output that
-failed while being written (disk full, a closed pipe) exits 1, Ctrl-C exits 130 (a sweep keeps its
-finished points for ``--resume``), each with one line. Every output goes through
+failed while being written (disk full, a closed pipe) exits 1, Ctrl-C exits 130 and SIGTERM 143
+(handled alike: a sweep keeps its finished points for ``--resume``, workers are ended, locks and
+temporaries removed), each with one line. Every output goes through
 :mod:`mjflex.outputs` (whole files or nothing, ``-`` for stdout, two outputs on one path
 refused); warnings (Python's and MuJoCo's) are captured and reported in the run's output.
 
@@ -26,9 +27,9 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from mjflex import __version__, outputs
+from mjflex import __version__, _interrupt, outputs
 from mjflex._text import format_table, suggest
-from mjflex.params import ParamError, Params, parse_assignments
+from mjflex.params import ParamError, Params, accepted_range, parse_assignments, shown
 
 __all__ = ["main", "UsageError", "build_parser", "parameter_rows", "CONTROLLERS", "PLANTS"]
 
@@ -43,8 +44,8 @@ class UsageError(ValueError):
 
 
 class Interrupted(Exception):
-    """Ctrl-C (SIGINT) during a command that kept what it had finished: the one line to print
-    (exit status 130)."""
+    """Ctrl-C (SIGINT) or SIGTERM during a command that kept what it had finished: the one line
+    to print (exit status 130, or 143 for SIGTERM)."""
 
 
 class _Warnings:
@@ -166,16 +167,21 @@ def params_from_args(args: argparse.Namespace, base: Params | None = None) -> Pa
 
 
 def _load_scenario(args: argparse.Namespace) -> Any:
-    """The ``--scenario`` file (a :class:`~mjflex.timeline.Scenario`) or None; a bad file is a
-    UsageError naming the key and the value."""
+    """The ``--scenario`` file (a :class:`~mjflex.timeline.Scenario`) or None, read once per
+    command; a bad file is a UsageError naming the key and the value."""
     if getattr(args, "scenario", None) is None:
         return None
+    cached = getattr(args, "_scenario_read", None)
+    if cached is not None and cached[0] == args.scenario:
+        return cached[1]
     from mjflex.timeline import ScenarioError, load_scenario
 
     try:
-        return load_scenario(args.scenario)
+        scenario = load_scenario(args.scenario)
     except ScenarioError as exc:
         raise UsageError(str(exc)) from None
+    args._scenario_read = (args.scenario, scenario)
+    return scenario
 
 
 def _scenario_params(args: argparse.Namespace, scenario: Any) -> Params:
@@ -192,8 +198,8 @@ def _scenario_params(args: argparse.Namespace, scenario: Any) -> Params:
     items = []
     for name, value in scenario.overrides.items():
         if not isinstance(value, (bool, int, float, str)):
-            raise UsageError(f"scenario [set]: {name} must be a number, a string or a "
-                             f"boolean, got {value!r}")
+            raise UsageError(f"scenario [set]: {shown(name)[1:-1]} must be a number, a string "
+                             f"or a boolean, got {shown(value)}")
         items.append(f"{name}={str(value).lower() if isinstance(value, bool) else value}")
     try:
         return base.replace(**parse_assignments(items))
@@ -266,10 +272,39 @@ def _finite_float(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        raise argparse.ArgumentTypeError(f"not a number: {shown(text)}") from None
     if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+        raise argparse.ArgumentTypeError(f"must be finite, got {shown(text)}")
     return value
+
+
+def _int_option(low: int, high: int | None = None, why: str = "") -> Callable[[str], int]:
+    """An argparse type: an integer within ``low`` .. ``high`` (``why``: the reason for the cap,
+    told with a refusal), compared exactly, a huge one named by its size."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {shown(text)}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be >= {low}, got {shown(value)}")
+        if high is not None and value > high:
+            raise argparse.ArgumentTypeError(f"must be <= {high}{why}, got {shown(value)}")
+        return value
+
+    return parse
+
+
+MAX_WORKERS = 1024
+"""Most ``--workers``: processes (or threads) on one machine; more than its cores only cost."""
+MAX_REPEATS = 100
+"""Most ``bench --repeats``: each is a whole run, and the best of a few is already the floor."""
+MAX_SEED = 2**63 - 1  # what a 64-bit seed holds
+MAX_BENCH_S = 3600.0
+"""Most simulated time of all of a benchmark's runs together [s] (one run's cap)."""
+
+_positive_int = _int_option(1)
+_workers = _int_option(1, MAX_WORKERS, " (processes on one machine)")
 
 
 def _poles(text: str) -> tuple[complex, ...]:
@@ -280,9 +315,21 @@ def _poles(text: str) -> tuple[complex, ...]:
         raise argparse.ArgumentTypeError(f"not a list of complex numbers: {text!r}") from None
 
 
-def _check_poles(poles: tuple[complex, ...]) -> tuple[complex, ...]:
+def _check_poles(poles: tuple[complex, ...], control_rate: float) -> tuple[complex, ...]:
+    """Admissible poles (:func:`~mjflex.controllers.surface.check_poles`) that the controller's
+    tick can follow: none faster than the Nyquist rate π·control_rate [1/s] (a faster one is not
+    a design the sampled loop has; -1e300 would make every gain overflow)."""
     from mjflex.controllers.surface import PoleError, check_poles
 
+    for z in poles:
+        if not (math.isfinite(z.real) and math.isfinite(z.imag)):
+            raise UsageError(f"argument --poles: every pole must be finite, got {z}")
+    fastest = math.pi * control_rate
+    for z in poles:
+        if abs(z) > fastest:
+            raise UsageError(f"argument --poles: a pole must be within |p| <= π·control_rate = "
+                             f"{fastest:.4g}/s (faster than the {control_rate:g} Hz tick can "
+                             f"follow), got {z.real:g}{z.imag:+g}j")
     try:
         return tuple(complex(z) for z in check_poles(poles))
     except PoleError as exc:
@@ -391,7 +438,7 @@ def _spec_from_args(args: argparse.Namespace, params: Params) -> Any:
         if args.controller not in surface:
             raise UsageError(f"--poles applies to --controller {' or '.join(surface)} only "
                              f"(got {args.controller})")
-        extra["poles"] = _check_poles(args.poles)
+        extra["poles"] = _check_poles(args.poles, params.sim.control_rate)
     for flag in ("observer", "identify"):
         value = getattr(args, flag)
         if value is not None:
@@ -401,7 +448,12 @@ def _spec_from_args(args: argparse.Namespace, params: Params) -> Any:
             extra[flag] = value == "on"
     scenario = _load_scenario(args)
     timeline = None
-    theta0, theta_final, duration = 30.0, 60.0, 5.0
+    # angles in radians from here on: the scenario's are carried as the file gave them (a
+    # degree -> radian -> degree -> radian round trip changes 38 of the stroke's 741 0.1-degree
+    # targets in the last bit, and the spec refuses a first target that is not the timeline's)
+    theta0, theta_final, duration = math.radians(30.0), math.radians(60.0), 5.0
+    if args.theta_final is not None:
+        theta_final = math.radians(args.theta_final)
     if scenario is not None:
         from dataclasses import replace
 
@@ -409,18 +461,18 @@ def _spec_from_args(args: argparse.Namespace, params: Params) -> Any:
 
         timeline = scenario.timeline
         if args.theta_final is not None:
-            moves = (Move(0.0, math.radians(args.theta_final)), *timeline.moves[1:])
+            moves = (Move(0.0, theta_final), *timeline.moves[1:])
             try:
                 timeline = replace(timeline, moves=moves)
             except ScenarioError as exc:
                 raise UsageError(str(exc)) from None
-        theta_final = math.degrees(timeline.moves[0].theta)
+        theta_final = timeline.moves[0].theta
         if scenario.theta0 is not None:
-            theta0 = math.degrees(scenario.theta0)
+            theta0 = scenario.theta0
         if scenario.duration is not None:
             duration = scenario.duration
-    theta0 = args.theta0 if args.theta0 is not None else theta0
-    theta_final = args.theta_final if args.theta_final is not None else theta_final
+    if args.theta0 is not None:
+        theta0 = math.radians(args.theta0)
     duration_option = "--duration" if args.duration is not None else (
         "the scenario's duration" if scenario is not None and scenario.duration is not None
         else "--duration")
@@ -428,9 +480,8 @@ def _spec_from_args(args: argparse.Namespace, params: Params) -> Any:
     if duration > 0:
         _check_size(params, duration, duration_option)
     spec = RunSpec(params=params, controller=args.controller, plant=args.plant,
-                   theta0=math.radians(theta0), theta_final=math.radians(theta_final),
-                   duration=duration, options=options, timeline=timeline,
-                   preset=preset_name(args, scenario), **extra)
+                   theta0=theta0, theta_final=theta_final, duration=duration, options=options,
+                   timeline=timeline, preset=preset_name(args, scenario), **extra)
     try:
         spec.validate()
     except ValueError as exc:
@@ -457,29 +508,39 @@ def _finish_run(args: argparse.Namespace, trajectory: Any, rec: dict[str, Any],
     if args.csv:
         write_csv(trajectory, args.csv)
     if args.rrd:
+        # rerun's SDK logs to the terminal from Rust (a failed write told again as ERROR and
+        # WARN lines, some at exit, after the one line of the error): no library's chatter
+        # reaches the terminal, as with MuJoCo's (RUST_LOG, read when rerun loads; a user's own
+        # setting wins)
+        os.environ.setdefault("RUST_LOG", "off")
         from mjflex.recording import save_recording
 
-        save_recording(trajectory, args.rrd)
+        try:
+            save_recording(trajectory, args.rrd)
+        except RuntimeError as exc:  # rerun's own error for a failed write (stdout streamed)
+            raise outputs.write_failure(args.rrd, exc) from None
     write_json(args.json, rec)
     _WARNINGS.reported()
     line = f"mjflex: {summary_line(rec)}"
+    diverged = rec["status"] == "diverged"
     if not args.quiet and not to_stdout:
         _print_summary(rec)
-        print(line)
+        # a failure is told where failures go (stderr), the other endings with the summary
+        print(line, file=sys.stderr if diverged else sys.stdout)
     elif not args.quiet or rec["status"] != "settled":
         # an output on stdout: the line goes to stderr; quiet: only a bad end still says so
         print(line, file=sys.stderr)
-    return 1 if rec["status"] == "diverged" else 0
+    return 1 if diverged else 0
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from mjflex.simulate import record, run
-
     if getattr(args, "model", None) is not None:
         return _simulate_model(args)
     to_stdout = _simulate_outputs(args)
     scenario = _load_scenario(args)
     spec = _spec_from_args(args, params_from_args(args, _scenario_params(args, scenario)))
+    from mjflex.simulate import record, run
+
     try:
         if spec.duration >= LONG_RUN_S and sys.stderr.isatty() and not args.quiet:
             from tqdm import tqdm
@@ -494,12 +555,26 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         else:
             result = run(spec)
     except ValueError as exc:  # a design or set-up the parameters do not allow
-        raise UsageError(_in_the_users_terms(str(exc), spec)) from None
+        raise UsageError(_in_the_users_terms(exc, spec)) from None
     return _finish_run(args, result.trajectory, record(result), to_stdout)
 
 
-def _in_the_users_terms(message: str, spec: Any) -> str:
+def _in_the_users_terms(exc: ValueError, spec: Any) -> str:
     """A controller design's refusal told by what the user set (it names its own constants)."""
+    message = str(exc)
+    sim = spec.params.sim
+    identifies = spec.controller in ("backstepping", "sliding-mode") and spec.estimation()[1]
+    if identifies and (isinstance(exc, ParamError) or message.startswith("cannot calibrate EI")):
+        # The parameters were accepted before the run: a ParamError now is about the model the
+        # controller fitted at rest from its sensors (payload identification, EI calibration:
+        # EI x modelled sag / measured sag), which noisy or coarse readings can make absurd
+        # (sensor_noise 1e300, before its range refused it, read the 6 mm sag as ~1e297 m and
+        # made that EI ~1e-290, refused as "EI must be >= ...": the user's EI was never wrong).
+        return (f"--controller {spec.controller} cannot fit its model at rest to the sensors' "
+                f"readings (--identify: payload identification and EI calibration; "
+                f"sensor_noise {sim.sensor_noise:g}, sensor_resolution "
+                f"{sim.sensor_resolution:g}): {message}; lower sensor_noise or "
+                "sensor_resolution, or use --identify off")
     if message.endswith("; raise z_rate"):
         poles = ",".join(f"{complex(z).real:g}{complex(z).imag:+g}j" if complex(z).imag else
                          f"{complex(z).real:g}" for z in spec.poles)
@@ -530,12 +605,18 @@ def _simulate_model(args: argparse.Namespace) -> int:
             raise UsageError(f"--set {name} does not apply with --model: the MJCF defines the "
                              "structure and the timestep")
     to_stdout = _simulate_outputs(args)
-    from mjflex.model_sim import model_record, run_model
-
+    try:
+        os.stat(args.model)
+    except OSError as exc:  # a name the system refuses (too long, a loop) or nothing there
+        raise UsageError(f"cannot read --model {outputs.shown_path(args.model)}: "
+                         f"{(exc.strerror or str(exc)).lower()}") from None
     params = params_from_args(args)
     duration = 5.0 if args.duration is None else args.duration
     _check_size(params, duration, "--duration")
     _check_spool(args.spool, params)
+    from mjflex.model_sim import model_record, run_model
+
+    _check_model_angles(args, params)
     try:
         result = run_model(
             args.model, params,
@@ -545,6 +626,83 @@ def _simulate_model(args: argparse.Namespace) -> int:
     except ValueError as exc:  # the model, its declarations or the angles
         raise UsageError(str(exc)) from None
     return _finish_run(args, result.trajectory, model_record(result), to_stdout)
+
+
+def _model_angle_range(plant: Any) -> tuple[float, float | None, float | None]:
+    """``(start, low, high)`` [rad] of a model's root joint: where its first keyframe puts it, and
+    the ends of the interval around it over which every cylinder stays within its stroke
+    (:meth:`~mjflex.model_plant.ModelPlant.check_pose`; ``None``: no end within a turn).
+
+    A cylinder's length is periodic in the angle and symmetric about its line: a check of the
+    lengths alone passes poses a turn away or mirrored (200 deg on the knuckle boom, whose boom
+    moves within -4.71..74.23 deg), which no cylinder can reach from the keyframe."""
+    plant.configure(None)
+    start = float(plant.data.qpos[plant.model.jnt_qposadr[plant.root_joint]])
+
+    def within(theta: float) -> bool:
+        try:
+            plant.check_pose(theta)
+        except ValueError:
+            return False
+        return True
+
+    if not within(start):
+        return start, None, None  # the model's own pose is refused by run_model, with its reason
+    step = math.radians(0.5)
+    ends: list[float | None] = []
+    for sign in (-1.0, 1.0):
+        inside, outside = start, None
+        for k in range(1, 721):  # half-degree steps up to a turn
+            theta = start + sign * k * step
+            if not within(theta):
+                outside = theta
+                break
+            inside = theta
+        if outside is None:
+            ends.append(None)
+            continue
+        for _ in range(40):  # bisect the edge to ~1e-14 rad
+            mid = 0.5 * (inside + outside)
+            inside, outside = (mid, outside) if within(mid) else (inside, mid)
+        ends.append(inside)
+    return start, ends[0], ends[1]
+
+
+def _check_model_angles(args: argparse.Namespace, params: Params) -> None:
+    """``--theta0`` and ``--theta-final`` within the angles the model's cylinders reach from its
+    keyframe (:func:`_model_angle_range`), refused up front with that range: in the words of the
+    stroke check where a cylinder is outside its stroke, in the angles' where every cylinder is
+    inside it but at a pose no move from the keyframe reaches."""
+    given = [(opt, what, value) for opt, what, value in (
+        ("--theta0", "initial angle", args.theta0),
+        ("--theta-final", "target angle", args.theta_final)) if value is not None]
+    if not given:
+        return
+    from mjflex.model_plant import ModelError, ModelPlant
+
+    try:
+        plant = ModelPlant(args.model, params)
+        start, low, high = _model_angle_range(plant)
+    except (ModelError, ValueError):
+        return  # the model itself is refused by run_model, with its reason
+    lo = -math.inf if low is None else low
+    hi = math.inf if high is None else high
+    shown_lo = "-inf" if low is None else f"{math.ceil(math.degrees(lo) * 100) / 100:g}"
+    shown_hi = "inf" if high is None else f"{math.floor(math.degrees(hi) * 100) / 100:g}"
+    reach = (f"its root joint moves within {shown_lo} .. {shown_hi} deg from the keyframe's "
+             f"{math.degrees(start):g} deg")
+    for option, what, degrees in given:
+        theta = math.radians(degrees)
+        if lo <= theta <= hi:
+            continue
+        try:
+            plant.check_pose(theta, what)
+        except ValueError as exc:  # a cylinder outside its stroke: said so, and the range
+            raise UsageError(f"{exc}; {option}: {reach}") from None
+        raise UsageError(
+            f"{option} {degrees:g} deg is outside what the cylinders' strokes allow on "
+            f"{outputs.shown_path(args.model)}: {reach} (every cylinder 0.5 % of its stroke "
+            "inside its ends)")
 
 
 def _print_summary(rec: dict[str, Any]) -> None:
@@ -561,16 +719,6 @@ def _print_summary(rec: dict[str, Any]) -> None:
         print(f"  {'warning':<24s} {text}")
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
 def _build_sweep(p: argparse.ArgumentParser) -> None:
     _add_run_options(p)
     _add_preset(p)
@@ -581,10 +729,11 @@ def _build_sweep(p: argparse.ArgumentParser) -> None:
     p.add_argument("--samples", type=_positive_int, default=None, metavar="N",
                    help="Monte Carlo: N points with payload and beta_e (and any --set range) "
                         "drawn uniformly within bounds (payload 0-600 kg, beta_e 1e9-2e9 Pa)")
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="Monte Carlo seed")
+    p.add_argument("--seed", type=_int_option(0, MAX_SEED), default=0, metavar="S",
+                   help="Monte Carlo seed")
     p.add_argument("--spec-settling", type=_finite_float, default=2.5, metavar="S",
                    help="settling-time spec of the summary, seconds (default 2.5)")
-    p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+    p.add_argument("--workers", type=_workers, default=None, metavar="N",
                    help="cores: for the batched physics (--engine local) or processes "
                         "(--engine process) "
                         "(default: the cores available)")
@@ -634,6 +783,7 @@ def _sweep_points(args: argparse.Namespace) -> list[dict[str, Any]]:
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from mjflex.sweep import (
         PartialLog,
+        PartialLogError,
         Progress,
         SchedulerError,
         default_workers,
@@ -648,8 +798,6 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         raise UsageError("--resume needs --json PATH: the finished points are kept beside it")
     if args.scheduler and args.engine != "dask":
         raise UsageError("--scheduler needs --engine dask")
-    if args.seed < 0:
-        raise UsageError(f"--seed must be >= 0, got {args.seed}")
     if not (args.spec_settling > 0):
         raise UsageError(f"--spec-settling must be > 0 s, got {args.spec_settling:g}")
     points = _sweep_points(args)
@@ -670,10 +818,18 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
                              "pip install 'mjflex[dask]'") from None
     keys = [point_key(spec) for spec in specs]
     log = PartialLog(args.json) if args.json is not None and not to_stdout else None
-    if log is not None and not args.resume and log.path.exists() and log.load():
-        raise UsageError(f"{str(log.path)!r} holds the finished points of an interrupted sweep: "
-                         "add --resume to keep them, or delete it to start over")
-    done = log.load() if log is not None and args.resume else {}
+    if log is not None:
+        outputs.check_writable(str(log.path), "--json")  # its name is longer than the JSON's
+        try:
+            if not args.resume and log.path.exists() and log.load():
+                raise UsageError(f"{outputs.shown_path(log.path)} holds the finished points of an "
+                                 "interrupted sweep: add --resume to keep them, or delete it to "
+                                 "start over")
+            done = log.load() if args.resume else {}
+        except PartialLogError as exc:  # a directory at its name, random bytes, other shapes
+            raise UsageError(f"--json {outputs.shown_path(args.json)}: {exc}") from None
+    else:
+        done = {}
     records: list[Any] = [done.get(k) for k in keys]
     todo = [i for i, rec in enumerate(records) if rec is None]
     if log is not None:
@@ -734,7 +890,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 def _build_reproduce(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
-    p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+    p.add_argument("--workers", type=_workers, default=None, metavar="N",
                    help="cores for the batched physics (default: the cores available)")
     p.add_argument("--duration", type=_finite_float, default=None, metavar="S",
                    help="simulated time per run, seconds (default 5, as the paper; shorter runs "
@@ -768,7 +924,7 @@ def _scenario_file_specs(args: argparse.Namespace) -> tuple[tuple[str, Any], ...
         try:
             spec.validate()
         except ValueError as exc:
-            raise UsageError(f"scenario {path!r}: {exc}") from None
+            raise UsageError(f"scenario {outputs.shown_path(path)}: {exc}") from None
         out.append((Path(path).stem, spec))
     return tuple(out)
 
@@ -784,11 +940,17 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         args.duration = 5.0
     if not (args.duration > 0):
         raise UsageError(f"duration must be > 0 s, got {args.duration:g}")
+    outputs.check_path_length(args.out, "--out")
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {args.out!r} is not a folder")
-    if out.is_dir() and not os.access(out, os.W_OK | os.X_OK):
-        raise UsageError(f"cannot write to {args.out!r}: permission denied")
+    where = outputs.shown_path(args.out)
+    try:
+        if out.exists() and not out.is_dir():
+            raise UsageError(f"--out {where} is not a folder")
+        if out.is_dir() and not os.access(out, os.W_OK | os.X_OK):
+            raise UsageError(f"cannot write to {where}: permission denied")
+    except OSError as exc:  # a name the system refuses to look up
+        raise UsageError(f"cannot write to {where}: {(exc.strerror or str(exc)).lower()}") \
+            from None
     try:  # the folder is made (and locked) once the sizes are checked
         from tqdm import tqdm
 
@@ -810,7 +972,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     except outputs.OutputError:
         raise
     except OSError as exc:  # the folder cannot be made
-        raise UsageError(f"cannot write to {args.out!r}: {exc.strerror}") from None
+        raise UsageError(f"cannot write to {outputs.shown_path(args.out)}: "
+                         f"{(exc.strerror or str(exc)).lower()}") from None
     except ValueError as exc:  # sizes: refused before anything runs
         raise UsageError(str(exc)) from None
     for sc in summary["scenarios"]:
@@ -825,7 +988,8 @@ def _build_bench(p: argparse.ArgumentParser) -> None:
                    help="backstepping, crane and open-loop run in the compiled tick loop, "
                         "sliding-mode its Python tick")
     p.add_argument("--duration", type=_finite_float, default=5.0, metavar="S")
-    p.add_argument("--repeats", type=_positive_int, default=3, metavar="N")
+    p.add_argument("--repeats", type=_int_option(1, MAX_REPEATS, " (each is a whole run)"),
+                   default=3, metavar="N")
     p.add_argument("--reference", action="store_true",
                    help="time the plain-Python plant (chamber model stepped from Python) instead "
                         "of the compiled one")
@@ -834,14 +998,20 @@ def _build_bench(p: argparse.ArgumentParser) -> None:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from mjflex.bench import benchmark
-    from mjflex.simulate import RunSpec
-
     to_stdout = _check_outputs(json=args.json)
     if not (args.duration > 0):
         raise UsageError(f"duration must be > 0 s, got {args.duration:g}")
     params = params_from_args(args)
+    # the timed runs one after another: the cap per run, and the duration of all of them
     _check_size(params, args.duration, "--duration")
+    total = (args.repeats + 2) * args.duration  # the warm-up, the repeats, the analytic run
+    if total > MAX_BENCH_S:
+        raise UsageError(f"--repeats {args.repeats} x --duration {args.duration:g} s would "
+                         f"simulate {total:g} s (the warm-up and the analytic run included), "
+                         f"beyond the {MAX_BENCH_S:g} s one benchmark may take; lower either")
+    from mjflex.bench import benchmark
+    from mjflex.simulate import RunSpec
+
     try:
         res = benchmark(RunSpec(params=params, controller=args.controller,
                                 duration=args.duration, preset=preset_name(args),
@@ -858,18 +1028,28 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def parameter_rows(params: Params | None = None) -> list[dict[str, Any]]:
-    """Every ``--set`` parameter in declaration order: name, group, unit, default, source.
+    """Every ``--set`` parameter in declaration order: name, group, unit, default, range,
+    range_text, source.
 
     ``default`` is the value in ``params`` (the built-in defaults if None; pass a preset's
-    :class:`Params` to list its values).
+    :class:`Params` to list its values). ``range`` is what the parameter accepts: ``[low, high]``
+    for a number (``range_text`` says whether ``low`` itself is accepted: ``[0, 1]`` or
+    ``(0, 1]``), the choices for a string, ``[false, true]`` for a switch.
     """
     params = Params() if params is None else params
     values = params.flat()
     rows = []
     for name in Params.field_names():
         group, f = Params.field_info(name)
+        if "choices" in f.metadata:
+            accepts: list[Any] = list(f.metadata["choices"])
+        elif isinstance(f.default, bool):
+            accepts = [False, True]
+        else:
+            accepts = list(f.metadata.get("range", (None, None)))
         rows.append({"name": name, "group": group, "unit": f.metadata.get("unit", ""),
-                     "default": values[name], "source": f.metadata.get("source", "")})
+                     "default": values[name], "range": accepts,
+                     "range_text": accepted_range(name), "source": f.metadata.get("source", "")})
     return rows
 
 
@@ -884,13 +1064,14 @@ def _format_value(value: Any) -> str:
 def params_table(rows: Sequence[dict[str, Any]]) -> str:
     """The aligned text table of :func:`parameter_rows`."""
     return format_table([(r["name"], r["group"], r["unit"], _format_value(r["default"]),
-                          r["source"]) for r in rows],
-                        header=("name", "group", "unit", "default", "source"))
+                          r["range_text"], r["source"]) for r in rows],
+                        header=("name", "group", "unit", "default", "range", "source"))
 
 
 def _build_params(p: argparse.ArgumentParser) -> None:
     _add_preset(p)
-    _add_json(p, "the list of {name, group, unit, default, source}")
+    _add_json(p, "the list of {name, group, unit, default, range, range_text, source} (range: "
+                 "[low, high] accepted, a round bracket in range_text excluding its end)")
 
 
 def _cmd_params(args: argparse.Namespace) -> int:
@@ -917,7 +1098,7 @@ def _build_robustness(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", choices=CONTROLLERS, default="crane",
                    help="controller under test (default crane)")
     p.add_argument("--quick", action="store_true", help="a few cases per class")
-    p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+    p.add_argument("--workers", type=_workers, default=None, metavar="N",
                    help="cores for the batched physics (default: the cores available)")
     _add_json(p, "every case's verdict and numbers")
 
@@ -1056,14 +1237,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``mjflex`` console script; returns the exit status.
 
     Exit status: 0 done, 1 the run diverged or an output failed while being written (disk
-    full, stdout closed), 2 bad input refused before running, 130 interrupted (Ctrl-C); every
-    failure is one line on stderr, never a traceback.
+    full, stdout closed), 2 bad input refused before running, 130 interrupted (Ctrl-C), 143
+    terminated (SIGTERM, handled as Ctrl-C is); every failure is one line on stderr, never a
+    traceback.
     """
     exiting = argv is None  # the console script: the process ends when this returns
-    if exiting:  # a Ctrl-C swallowed by a callback from C is raised again (mjflex._interrupt)
-        from mjflex._interrupt import install
-
-        install()
+    if exiting:  # SIGINT and SIGTERM through one handler; a Ctrl-C swallowed by a callback
+        _interrupt.install()  # from C is raised again (mjflex._interrupt)
         single_threaded_blas()
     parser = build_parser()
     argv = _join_negative_values(list(sys.argv[1:] if argv is None else argv))
@@ -1101,12 +1281,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             _say(f"mjflex: error: cannot write stdout: {exc.strerror.lower()}")
             return 1
         raise
-    except Interrupted as exc:
-        _say(f"mjflex: interrupted: {exc}")
-        return 130
-    except KeyboardInterrupt:
-        _say("mjflex: interrupted")
-        return 130
+    except Interrupted as exc:  # Ctrl-C or SIGTERM: 130 or 143 (mjflex._interrupt)
+        status = _interrupt.exit_status(exc)
+        _say(f"mjflex: {_interrupt.signal_word(status)}: {exc}")
+        return status
+    except KeyboardInterrupt as exc:
+        status = _interrupt.exit_status(exc)
+        _say(f"mjflex: {_interrupt.signal_word(status)}")
+        return status
     finally:
         if exiting:
             # Exempt everything alive from the collections of interpreter shutdown: with numba,

@@ -6,14 +6,18 @@ the additions the paper does not give (stroke, dead volume, pressure clamp, moun
 Each field carries its unit and its source in ``metadata``; SI units throughout (angles in rad).
 
 Validation happens on construction: a bad value raises :class:`ParamError` (a ``ValueError``)
-naming the field and the value, e.g. ``payload must be >= 0 kg, got -5``. Besides each field's own
-range, :class:`Params` refuses combinations that are physically meaningless, with the reason:
-oil that is not a liquid (``beta_e`` < 1e7 Pa), a chamber whose leakage time constant
-``dead_volume / (beta_e · leakage)`` is shorter than 10 physics steps, a boom that would sag more
-than 10 % of its length under standard gravity, a first bending mode resolved by fewer than ~12
-physics steps per period, a payload above 1e5 kg. A refusal that involves several parameters names
-the one the caller set (:meth:`Params.replace`: ``timestep=0.01`` is blamed on ``timestep``, not on
-``control_rate``). ``oil_density`` is informational (no equation uses it) and cannot be changed.
+naming the field, the value and the range, e.g. ``payload must be >= 0 kg, got -5; accepted range
+[0, 100000] kg``. Every field declares the range it accepts in its metadata (``low``, ``high``,
+``strict``: what a physical crane of any size could have, the reason beside each; ``mjflex
+params`` shows them), checked by one function (:func:`check_value`) with integers compared
+exactly (a 400-digit integer is refused, never overflows). Besides each field's own range,
+:class:`Params` refuses combinations that are physically meaningless, with the reason: a chamber
+whose leakage time constant ``dead_volume / (beta_e · leakage)`` is shorter than 10 physics steps,
+a boom that would sag more than 10 % of its length under standard gravity, a first bending mode
+resolved by fewer than ~12 physics steps per period, a fully open valve passing more than 1 m³/s.
+A refusal that involves several parameters names the one the caller set
+(:meth:`Params.replace`: ``timestep=0.01`` is blamed on ``timestep``, not on ``control_rate``).
+``oil_density`` is informational (no equation uses it) and cannot be changed.
 """
 
 from __future__ import annotations
@@ -34,6 +38,10 @@ __all__ = [
     "MOUNTS",
     "VALVE_MODELS",
     "parse_assignments",
+    "check_value",
+    "accepted_range",
+    "shown",
+    "MAX_PAYLOAD",
 ]
 
 MOUNTS = ("hub", "beam")
@@ -63,23 +71,134 @@ class ParamError(ValueError):
         return self
 
 
-def _f(default: Any, unit: str, source: str) -> Any:
-    return field(default=default, metadata={"unit": unit, "source": source})
+def _f(default: Any, unit: str, source: str, *, low: float | None = None,
+       high: float | None = None, strict: bool = False, why_low: str = "", why_high: str = "",
+       choices: tuple[str, ...] | None = None) -> Any:
+    """A parameter field: its default, unit and source, and the values it accepts (``low`` ..
+    ``high``, ``low`` excluded if ``strict``; ``why_low``/``why_high`` are told with a refusal
+    below or above; ``choices`` for a string), checked whenever a parameter set is built
+    (:func:`check_value`)."""
+    meta: dict[str, Any] = {"unit": unit, "source": source}
+    if low is not None or high is not None:
+        meta["range"] = (low, high)
+        meta["strict"] = strict
+    for key, why in (("why_low", why_low), ("why_high", why_high)):
+        if why:
+            meta[key] = why
+    if choices is not None:
+        meta["choices"] = choices
+    return field(default=default, metadata=meta)
 
 
-def _check(name: str, value: Any, unit: str, *, low: float | None = None,
-           strict: bool = False, high: float | None = None) -> None:
-    """Raise :class:`ParamError` unless ``value`` is finite and within ``[low, high]``."""
+def shown(value: Any, limit: int = 60) -> str:
+    """``value`` as a refusal names it: a number as ``%g`` (an integer too large for a float in
+    scientific form, never its thousands of digits), anything else as its ``repr`` cut to
+    ``limit`` characters."""
+    if isinstance(value, bool):
+        return repr(value)
+    if isinstance(value, int):
+        if value.bit_length() > 3000:  # str() refuses > 4300 digits; no one reads them anyway
+            return f"an integer of about {int(value.bit_length() * math.log10(2))} digits"
+        if abs(value) < 10**20:
+            return str(value)
+        digits = str(abs(value))
+        mantissa = digits[0] + (f".{digits[1:6].rstrip('0')}" if digits[1:6].strip("0") else "")
+        return f"{'-' if value < 0 else ''}{mantissa}e+{len(digits) - 1}"
+    if isinstance(value, float):
+        return f"{value:g}"
+    text = repr(value)
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit - 12]}...{text[-8:]} ({len(text)} characters)"
+
+
+def _bound(value: float) -> str:
+    return shown(value) if isinstance(value, int) else f"{value:g}"
+
+
+def _interval(low: float | None, high: float | None, strict: bool) -> str:
+    lo = "-inf" if low is None else _bound(low)
+    hi = "inf" if high is None else _bound(high)
+    return f"{'(' if strict or low is None else '['}{lo}, {hi}{')' if high is None else ']'}"
+
+
+def accepted_range(name: str) -> str:
+    """The values parameter ``name`` accepts, as ``mjflex params`` shows them: an interval such
+    as ``(0, 0.1]`` (a round bracket excludes its end), the choices of a string, ``true|false``."""
+    _, f = Params.field_info(name)
+    if "choices" in f.metadata:
+        return "|".join(f.metadata["choices"])
+    if isinstance(f.default, bool):
+        return "true|false"
+    if "range" in f.metadata:
+        low, high = f.metadata["range"]
+        if low == high:
+            return f"{low:g} (fixed)"
+        return _interval(low, high, f.metadata["strict"])
+    return ""
+
+
+def _refuse(f: dataclasses.Field, value: Any) -> ParamError:
+    """The refusal of ``value`` for field ``f`` (outside its range or of the wrong kind)."""
+    name, meta = f.name, f.metadata
+    unit = meta.get("unit", "")
     u = f" {unit}" if unit and unit != "-" else ""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParamError(f"{name} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise ParamError(f"{name} must be finite, got {value}")
+    low, high = meta.get("range", (None, None))
+    strict = meta.get("strict", False)
+    integer = isinstance(f.default, int) and not isinstance(f.default, bool)
+    kind = "an integer " if integer else ""
+    accepted = f"; accepted range {_interval(low, high, strict)}{u}"
     if low is not None and (value <= low if strict else value < low):
-        op = ">" if strict else ">="
-        raise ParamError(f"{name} must be {op} {low:g}{u}, got {value:g}")
-    if high is not None and value > high:
-        raise ParamError(f"{name} must be <= {high:g}{u}, got {value:g}")
+        why = f" ({meta['why_low']})" if meta.get("why_low") else ""
+        return ParamError(f"{name} must be {kind}{'>' if strict else '>='} {_bound(low)}{u}{why}"
+                          f", got {shown(value)}{accepted}", name=name)
+    why = f" ({meta['why_high']})" if meta.get("why_high") else ""
+    return ParamError(f"{name} must be {kind}<= {_bound(high)}{u}{why}, got {shown(value)}"
+                      f"{accepted}", name=name)
+
+
+def _check_field(f: dataclasses.Field, value: Any) -> None:
+    """Raise :class:`ParamError` unless ``value`` is of the field's kind and within its range."""
+    name, meta = f.name, f.metadata
+    if isinstance(f.default, bool):
+        if not isinstance(value, bool):
+            raise ParamError(f"{name} must be true or false, got {shown(value)}", name=name)
+        return
+    if isinstance(f.default, str):
+        choices = meta.get("choices", ())
+        if value not in choices:
+            hint = suggest(str(value), choices) if isinstance(value, str) else ""
+            raise ParamError(f"{name} must be one of {', '.join(choices)}, got {shown(value)}"
+                             + (f"; {hint}" if hint else ""), name=name)
+        return
+    if isinstance(f.default, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ParamError(f"{name} must be an integer, got {shown(value)}", name=name)
+    elif isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParamError(f"{name} must be a number, got {shown(value)}", name=name)
+    elif isinstance(value, float) and not math.isfinite(value):
+        raise ParamError(f"{name} must be finite, got {value}", name=name)
+    low, high = meta.get("range", (None, None))
+    strict = meta.get("strict", False)
+    # an int is compared exactly (a 400-digit integer is refused, never converted to a float)
+    if (low is not None and (value <= low if strict else value < low)) or \
+            (high is not None and value > high):
+        raise _refuse(f, value)
+
+
+def _check_fields(obj: Any) -> None:
+    """Every field of ``obj`` within its declared range, in declaration order."""
+    for f in dataclasses.fields(obj):
+        if f.metadata.get("custom"):
+            continue
+        _check_field(f, getattr(obj, f.name))
+
+
+def check_value(name: str, value: Any) -> None:
+    """Raise :class:`ParamError` unless ``value`` is one parameter ``name`` accepts on its own
+    (its kind and its range; the checks across parameters need a whole set)."""
+    _, f = Params.field_info(name)
+    _check_field(f, value)
 
 
 def _cross(name: str, message: str, **alternatives: str) -> ParamError:
@@ -95,44 +214,54 @@ BETA_STEEL = 1.0e11  # Pa, stiffer than this is stiffer than the steel of the cy
 SAG_LIMIT = 0.1  # static tip sag / length
 LEAK_STEPS = 10.0  # the chamber's leakage time constant, in physics steps, at least
 MODE_STEP = 0.5  # ω1 · timestep at most: >= 12.6 steps per period of the first bending mode
+MAX_VALVE_FLOW = 1.0  # m³/s (60 000 L/min): a fully open valve passes less, whatever its size
 _BETA1 = 1.8751040687  # first root of cos(b) cosh(b) = -1 (clamped-free beam)
 
-
-def _unit(obj: Any, name: str) -> str:
-    return {f.name: f.metadata.get("unit", "") for f in dataclasses.fields(obj)}[name]
+# The accepted ranges: what a physical crane of any size, from a 0.1 m laboratory model to the
+# largest lattice-boom crawler, could have (the reason beside each), generous but finite, so a
+# typo or an overflow (1e300, a 400-digit integer) is refused before it reaches the physics.
+# The combinations no boom has (sag, the first mode against the timestep, the chambers' leakage,
+# a valve's full flow) are refused after them, by Params._check_physics and _check_crane.
 
 
 @dataclass(frozen=True)
 class BoomParams:
     """The flexible boom, its payload and the cylinder mounting geometry (Fig. 1, Table 1)."""
 
-    length: float = _f(10.0, "m", "Table 1 (L)")
-    mass: float = _f(468.0, "kg", "Table 1 (m)")
-    EI: float = _f(1.0e8, "N·m²", "Table 1 (EI)")
-    payload: float = _f(400.0, "kg", "Table 1 (m_p, 0-600); Sec. 4 nominal 400")
-    l0: float = _f(1.0, "m", "Table 1 (l_0, pivot to cylinder base)")
-    l1: float = _f(1.0, "m", "Table 1 (l_1, pivot to cylinder pin)")
-    alpha: float = _f(0.0, "rad", "Table 1 (α = 0°)")
-    gravity: float = _f(9.81, "m/s²", "standard gravity")
-    links: int = _f(10, "-", "addition: rigid segments of the MuJoCo chain (DESIGN)")
-    mount: str = _f("hub", "-", "addition: 'hub' (paper, R_1 = 0) or 'beam' (ERRATA Eq. 7)")
+    # a 0.1 m laboratory model to the longest luffed booms (~150 m lattice)
+    length: float = _f(10.0, "m", "Table 1 (L)", low=0.1, high=200.0)
+    # up to 1000 t (beyond the heaviest lattice booms); any mass above 0 on its own (the
+    # analyses take a nearly massless boom), how light a boom a run resolves is the first-mode
+    # check's (Params._check_physics)
+    mass: float = _f(468.0, "kg", "Table 1 (m)", low=0.0, high=1.0e6, strict=True)
+    # a 10 mm x 1 mm steel strip (0.17 N·m²) to far beyond a 4 m deep box girder (~1e12 N·m²):
+    # the analyses take a nearly rigid boom (1e8 x the knuckle boom's); how stiff a boom a run
+    # resolves at its timestep is the first-mode check's (Params._check_physics)
+    EI: float = _f(1.0e8, "N·m²", "Table 1 (EI)", low=1.0e-2, high=1.0e20)
+    payload: float = _f(400.0, "kg", "Table 1 (m_p, 0-600); Sec. 4 nominal 400", low=0.0,
+                        high=MAX_PAYLOAD,
+                        why_high="100 t, the heaviest loads of the largest mobile cranes; far "
+                                 "beyond it the chain's mass matrix is singular to double "
+                                 "precision")
+    # mounting lengths: 1 mm on a laboratory model to half the longest boom
+    l0: float = _f(1.0, "m", "Table 1 (l_0, pivot to cylinder base)", low=1.0e-3, high=100.0)
+    l1: float = _f(1.0, "m", "Table 1 (l_1, pivot to cylinder pin)", low=1.0e-3, high=100.0)
+    # the geometry's own limit: the cylinder base within a quarter turn of the boom's line
+    alpha: float = _f(0.0, "rad", "Table 1 (α = 0°)", low=-math.pi / 2, high=math.pi / 2)
+    # none (a test of the hydraulics alone) to beyond Jupiter's 24.8 m/s²
+    gravity: float = _f(9.81, "m/s²", "standard gravity", low=0.0, high=100.0)
+    # a chain needs two links; beyond 200 the chain's modes are converged and the step is not
+    links: int = _f(10, "-", "addition: rigid segments of the MuJoCo chain (DESIGN)", low=2,
+                    high=200)
+    mount: str = _f("hub", "-", "addition: 'hub' (paper, R_1 = 0) or 'beam' (ERRATA Eq. 7)",
+                    choices=MOUNTS)
+    # a damping ratio: none to critical
     structural_damping: float = _f(
-        0.005, "-", "addition: damping ratio at the chain's 2nd mode (welded steel)")
+        0.005, "-", "addition: damping ratio at the chain's 2nd mode (welded steel)", low=0.0,
+        high=1.0)
 
     def __post_init__(self) -> None:
-        for name in ("length", "EI", "l0", "l1"):
-            _check(name, getattr(self, name), _unit(self, name), low=0.0, strict=True)
-        _check("mass", self.mass, "kg", low=0.0, strict=True)
-        _check("payload", self.payload, "kg", low=0.0)
-        _check("alpha", self.alpha, "rad", low=-math.pi / 2, high=math.pi / 2)
-        _check("gravity", self.gravity, "m/s²", low=0.0)
-        _check("structural_damping", self.structural_damping, "", low=0.0, high=1.0)
-        if isinstance(self.links, bool) or not isinstance(self.links, int) or self.links < 2:
-            raise ParamError(f"links must be an integer >= 2, got {self.links!r}")
-        if self.links > 200:
-            raise ParamError(f"links must be <= 200, got {self.links}")
-        if self.mount not in MOUNTS:
-            raise ParamError(f"mount must be one of {', '.join(MOUNTS)}, got {self.mount!r}")
+        _check_fields(self)
         if self.l1 >= self.length:
             raise _cross("l1", f"l1 must be < length ({self.length:g} m), got {self.l1:g}",
                          length=f"length must be > l1 ({self.l1:g} m), got {self.length:g}")
@@ -142,89 +271,131 @@ class BoomParams:
 class HydraulicParams:
     """Servo valve, cylinder and oil (Sec. 2.3, Table 1, ERRATA 'What the paper does not give')."""
 
+    # 1 bar to 1000 MPa: beyond Table 1's 600 MPa as printed (industrial hydraulics end at
+    # ~70 MPa); must exceed tank_pressure
     supply_pressure: float = _f(
-        6.0e8, "Pa", "Table 1 (P_s) as printed; 6e6 is likely meant (ERRATA)")
-    tank_pressure: float = _f(0.0, "Pa", "addition: P_r (paper: tank reference)")
-    flow_gain: float = _f(0.0063, "m²/(s·√Pa)", "Table 1 (k_q; printed unit m, ERRATA)")
-    leakage: float = _f(3.0e-12, "m⁵/(N·s)", "Table 1 (C_im, printed C_m)")
-    oil_density: float = _f(900.0, "kg/m³", "Table 1 (ρ; no equation uses it)")
-    area_bore: float = _f(0.02, "m²", "Table 1 (A_1, piston side)")
-    area_rod: float = _f(0.01, "m²", "Table 1 (A_2, rod side annulus)")
-    beta_e: float = _f(1.5e9, "Pa", "Table 1 (β_e 1e9-2e9; printed N/m⁵); Sec. 4 nominal 1.5e9")
-    dead_volume: float = _f(5.0e-4, "m³", "addition: oil volume at either end of the stroke")
-    theta_min: float = _f(math.radians(15.0), "rad", "addition: angle at full retraction")
-    theta_max: float = _f(math.radians(90.0), "rad", "addition: angle at full extension")
+        6.0e8, "Pa", "Table 1 (P_s) as printed; 6e6 is likely meant (ERRATA)", low=1.0e5,
+        high=1.0e9)
+    # gauge: tank (0) to a 100 bar boost or charge pressure of a closed circuit
+    tank_pressure: float = _f(0.0, "Pa", "addition: P_r (paper: tank reference)", low=0.0,
+                              high=1.0e7)
+    # a 1 L/min micro valve to 60 000 L/min at any spool travel; the valve's full flow itself
+    # is bounded below (MAX_VALVE_FLOW)
+    flow_gain: float = _f(0.0063, "m²/(s·√Pa)", "Table 1 (k_q; printed unit m, ERRATA)",
+                          low=1.0e-9, high=10.0)
+    # none to 1e-9 (30 L/min internal leakage per MPa, a worn-out cylinder many times over)
+    leakage: float = _f(3.0e-12, "m⁵/(N·s)", "Table 1 (C_im, printed C_m)", low=0.0,
+                        high=1.0e-9)
+    oil_density: float = field(default=900.0, metadata={
+        "unit": "kg/m³", "source": "Table 1 (ρ; no equation uses it)", "range": (900.0, 900.0),
+        "strict": False, "custom": True})
+    # a 1 mm² model cylinder to a 1.6 m bore
+    area_bore: float = _f(0.02, "m²", "Table 1 (A_1, piston side)", low=1.0e-6, high=2.0)
+    area_rod: float = _f(0.01, "m²", "Table 1 (A_2, rod side annulus)", low=1.0e-7, high=2.0)
+    beta_e: float = _f(1.5e9, "Pa", "Table 1 (β_e 1e9-2e9; printed N/m⁵); Sec. 4 nominal 1.5e9",
+                       low=BETA_LIQUID, high=BETA_STEEL,
+                       why_low="below it the oil is not a liquid: air-laden oil is ~1e8 Pa, "
+                               "mineral oil ~1.5e9 Pa",
+                       why_high="above it the oil would be stiffer than the cylinder's steel "
+                                "(2e11 Pa)")
+    # 1 mL (a model's fittings) to 100 L of hose and pipe per chamber
+    dead_volume: float = _f(5.0e-4, "m³", "addition: oil volume at either end of the stroke",
+                            low=1.0e-6, high=0.1)
+    # angles of the boom over the horizontal: (0, 180] deg
+    theta_min: float = _f(math.radians(15.0), "rad", "addition: angle at full retraction",
+                          low=0.0, high=math.pi, strict=True)
+    theta_max: float = _f(math.radians(90.0), "rad", "addition: angle at full extension",
+                          low=0.0, high=math.pi, strict=True)
     pressure_clamp: bool = _f(True, "-", "addition: hold pressures >= tank (cavitation)")
     # --- crane hydraulics (DESIGN, "Second stage: Hydraulic parameters"); the defaults are the
     # paper's idealisation (ideal valve, no overlap, no relief, ideal supply, no friction) except
     # the end stops, which act only at a stroke end. Realistic values: mjflex.presets.
     valve_model: str = _f(
         "ideal", "-", "addition: ideal (x_v = command, Sec. 2.3) | first_order | second_order "
-        "(mjflex.hydraulics.spool)")
+        "(mjflex.hydraulics.spool)", choices=VALVE_MODELS)
+    # a slow mobile valve's spool (0.1 Hz) to far beyond a servo valve's (~500 Hz)
     valve_bandwidth: float = _f(
         50.0, "Hz", "addition: spool corner (first_order) or natural frequency (second_order); "
-        "unused by ideal")
-    valve_damping: float = _f(0.7, "-", "addition: spool damping ratio ζ (second_order)")
+        "unused by ideal", low=0.1, high=1.0e4)
+    valve_damping: float = _f(0.7, "-", "addition: spool damping ratio ζ (second_order)",
+                              low=0.01, high=10.0)
+    # a micro valve's 1 µm to a 100 mm cartridge spool
     spool_max: float = _f(
         1.0e-3, "m", "addition: spool travel limit; the paper's controller limit "
-        "(controllers/backstepping.py spool_limit 1e-3)")
+        "(controllers/backstepping.py spool_limit 1e-3)", low=1.0e-6, high=0.1)
     valve_deadband: float = _f(
-        0.0, "m", "addition: spool overlap, no flow while |x_v| <= it; 0 = zero-lap (paper)")
+        0.0, "m", "addition: spool overlap, no flow while |x_v| <= it; 0 = zero-lap (paper)",
+        low=0.0, high=0.1)
+    # none, or a setting up to the highest supply_pressure accepted
     relief_pressure: float = _f(
-        0.0, "Pa", "addition: cracking pressure of the port reliefs, chambers -> tank; 0 = none")
+        0.0, "Pa", "addition: cracking pressure of the port reliefs, chambers -> tank; 0 = none",
+        low=0.0, high=1.0e9)
+    # up to 1 m³/s (60 000 L/min) per MPa over cracking
     relief_gain: float = _f(
         1.5e-9, "m³/(s·Pa)", "addition: port relief flow per Pa above cracking (~90 L/min per "
-        "MPa override); used only if relief_pressure > 0")
+        "MPa override); used only if relief_pressure > 0", low=0.0, high=1.0e-6, strict=True)
+    # none (an ideal supply) to 60 000 L/min
     pump_flow: float = _f(
         0.0, "m³/s", "addition: pump delivery into the supply volume; 0 = ideal constant supply "
-        "(paper)")
+        "(paper)", low=0.0, high=1.0)
+    # 1 mL to 1 m³ (an accumulator bank)
     supply_volume: float = _f(
-        5.0e-3, "m³", "addition: oil volume between pump and valve (used if pump_flow > 0)")
+        5.0e-3, "m³", "addition: oil volume between pump and valve (used if pump_flow > 0)",
+        low=1.0e-6, high=1.0)
     main_relief_gain: float = _f(
         6.7e-9, "m³/(s·Pa)", "addition: main relief at supply_pressure, flow per Pa above it; "
-        "override pump_flow/gain (used if pump_flow > 0)")
-    friction_coulomb: float = _f(0.0, "N", "addition: cylinder Coulomb friction F_c; paper: none")
+        "override pump_flow/gain (used if pump_flow > 0)", low=0.0, high=1.0e-6, strict=True)
+    # seal friction: none to 10 MN (the weight of 1000 t)
+    friction_coulomb: float = _f(0.0, "N", "addition: cylinder Coulomb friction F_c; paper: none",
+                                 low=0.0, high=1.0e7)
     friction_static: float = _f(
-        0.0, "N", "addition: cylinder breakaway friction F_s >= F_c; paper: none")
+        0.0, "N", "addition: cylinder breakaway friction F_s >= F_c; paper: none", low=0.0,
+        high=1.0e7)
+    # 1 µm/s to 1 m/s (seals: mm/s to cm/s)
     stribeck_velocity: float = _f(
-        5.0e-3, "m/s", "addition: Stribeck velocity v_s of the F_s -> F_c drop")
-    friction_viscous: float = _f(0.0, "N·s/m", "addition: cylinder viscous friction b; paper: none")
+        5.0e-3, "m/s", "addition: Stribeck velocity v_s of the F_s -> F_c drop", low=1.0e-6,
+        high=1.0)
+    # none to 10 MN at 1 m/s
+    friction_viscous: float = _f(0.0, "N·s/m", "addition: cylinder viscous friction b; paper: "
+                                 "none", low=0.0, high=1.0e7)
     friction_smoothing: float = _f(
         2.0e-4, "m/s", "addition: tanh(v/v_ε) replaces sign(v); stable at dt = 1e-4 s on the "
-        "boom's m_eff >= 1.6e4 kg (mjflex.hydraulics.friction)")
+        "boom's m_eff >= 1.6e4 kg (mjflex.hydraulics.friction)", low=1.0e-7, high=1.0)
+    # off to 1e12 N/m (a steel stop of a 1.6 m bore cylinder, 10^4 x the oil column here)
     end_stop_stiffness: float = _f(
-        1.0e8, "N/m", "addition: stroke-end contact stiffness, > oil column (~7e7 N/m); 0 = off")
+        1.0e8, "N/m", "addition: stroke-end contact stiffness, > oil column (~7e7 N/m); 0 = off",
+        low=0.0, high=1.0e12)
     end_stop_damping: float = _f(
         2.0e6, "N·s/m", "addition: stroke-end contact damping, ζ ≈ 0.3-0.4 on the boom's m_eff "
-        "(restitution ≈ 0.4)")
+        "(restitution ≈ 0.4)", low=0.0, high=1.0e10)
     counterbalance: bool = _f(
         False, "-", "addition: bore-side counterbalance (load-holding) valve on/off")
+    # a setting up to the highest supply_pressure accepted
     counterbalance_pressure: float = _f(
         5.2e6, "Pa", "addition: counterbalance setting, 1.3x the max load-induced bore pressure "
-        "(600 kg at 15°: 4.0 MPa)")
+        "(600 kg at 15°: 4.0 MPa)", low=0.0, high=1.0e9, strict=True)
+    # catalogues give 1.5:1 to 10:1
     counterbalance_pilot_ratio: float = _f(
-        3.0, "-", "addition: counterbalance pilot ratio, 3:1 for booms (unstable loads)")
+        3.0, "-", "addition: counterbalance pilot ratio, 3:1 for booms (unstable loads)",
+        low=0.1, high=100.0)
     counterbalance_band: float = _f(
-        1.0e6, "Pa", "addition: pressure rise from cracked to fully open counterbalance valve")
+        1.0e6, "Pa", "addition: pressure rise from cracked to fully open counterbalance valve",
+        low=0.0, high=1.0e9, strict=True)
 
     def __post_init__(self) -> None:
-        for name in ("flow_gain", "area_bore", "area_rod", "beta_e", "dead_volume"):
-            _check(name, getattr(self, name), _unit(self, name), low=0.0, strict=True)
-        _check("leakage", self.leakage, _unit(self, "leakage"), low=0.0)
-        _check("oil_density", self.oil_density, "kg/m³", low=0.0, strict=True)
+        _check_fields(self)
+        if not isinstance(self.oil_density, (int, float)) or isinstance(self.oil_density, bool) \
+                or not math.isfinite(self.oil_density):
+            raise ParamError(f"oil_density must be a number, got {shown(self.oil_density)}",
+                             name="oil_density")
+        if self.oil_density <= 0.0:
+            raise ParamError(f"oil_density must be > 0 kg/m³, got {self.oil_density:g}",
+                             name="oil_density")
         if self.oil_density != 900.0:
             raise ParamError(
                 f"oil_density is informational (Table 1's ρ = 900 kg/m³): no equation of the model "
                 f"uses it, the valve's flow gain k_q has it folded in (docs/errata.md); change "
-                f"flow_gain instead, got {self.oil_density:g}", name="oil_density")
-        if not (BETA_LIQUID <= self.beta_e <= BETA_STEEL):
-            why = ("below it the oil is not a liquid: air-laden oil is ~1e8 Pa, mineral oil "
-                   "~1.5e9 Pa" if self.beta_e < BETA_LIQUID else
-                   "above it the oil would be stiffer than the cylinder's steel (2e11 Pa)")
-            raise ParamError(f"beta_e must be within {BETA_LIQUID:g}-{BETA_STEEL:g} Pa ({why}), "
-                             f"got {self.beta_e:g}", name="beta_e")
-        _check("tank_pressure", self.tank_pressure, "Pa")
-        _check("supply_pressure", self.supply_pressure, "Pa")
+                f"flow_gain instead, got {shown(float(self.oil_density))}", name="oil_density")
         if self.supply_pressure <= self.tank_pressure:
             raise _cross(
                 "supply_pressure", f"supply_pressure must be > tank_pressure "
@@ -236,74 +407,76 @@ class HydraulicParams:
                 "area_rod", f"area_rod must be < area_bore ({self.area_bore:g} m²), got "
                 f"{self.area_rod:g}", area_bore=f"area_bore must be > area_rod "
                 f"({self.area_rod:g} m²), got {self.area_bore:g}")
-        _check("theta_min", self.theta_min, "rad", low=0.0, strict=True, high=math.pi)
-        _check("theta_max", self.theta_max, "rad", low=0.0, strict=True, high=math.pi)
         if self.theta_max <= self.theta_min:
             raise _cross(
                 "theta_max", f"theta_max must be > theta_min ({self.theta_min:g} rad), got "
                 f"{self.theta_max:g}", theta_min=f"theta_min must be < theta_max "
                 f"({self.theta_max:g} rad), got {self.theta_min:g}")
-        if not isinstance(self.pressure_clamp, bool):
-            raise ParamError(f"pressure_clamp must be true or false, got {self.pressure_clamp!r}")
         self._check_crane()
 
     def _check_crane(self) -> None:
-        """Validate the second-stage fields (valve, relief, supply, friction, stops)."""
-        if self.valve_model not in VALVE_MODELS:
-            hint = suggest(str(self.valve_model), VALVE_MODELS)
-            raise ParamError(f"valve_model must be one of {', '.join(VALVE_MODELS)}, got "
-                             f"{self.valve_model!r}" + (f"; {hint}" if hint else ""))
-        _check("valve_bandwidth", self.valve_bandwidth, "Hz", low=0.0, strict=True, high=1.0e4)
-        _check("valve_damping", self.valve_damping, "", low=0.0, strict=True, high=10.0)
-        _check("spool_max", self.spool_max, "m", low=0.0, strict=True, high=0.1)
-        _check("valve_deadband", self.valve_deadband, "m", low=0.0)
+        """Validate the second-stage fields across each other (valve, relief, friction)."""
         if self.valve_deadband >= self.spool_max:
             raise _cross("valve_deadband", f"valve_deadband must be < spool_max "
                          f"({self.spool_max:g} m), got {self.valve_deadband:g}",
                          spool_max=f"spool_max must be > valve_deadband "
                          f"({self.valve_deadband:g} m), got {self.spool_max:g}")
-        _check("relief_pressure", self.relief_pressure, "Pa", low=0.0)
         if 0.0 < self.relief_pressure <= self.tank_pressure:
             raise ParamError(f"relief_pressure must be 0 (none) or > tank_pressure "
-                             f"({self.tank_pressure:g} Pa), got {self.relief_pressure:g}")
-        for name in ("relief_gain", "supply_volume", "main_relief_gain", "stribeck_velocity",
-                     "friction_smoothing", "counterbalance_pressure",
-                     "counterbalance_pilot_ratio", "counterbalance_band"):
-            _check(name, getattr(self, name), _unit(self, name), low=0.0, strict=True)
-        for name in ("pump_flow", "friction_coulomb", "friction_static", "friction_viscous",
-                     "end_stop_stiffness", "end_stop_damping"):
-            _check(name, getattr(self, name), _unit(self, name), low=0.0)
+                             f"({self.tank_pressure:g} Pa), got {self.relief_pressure:g}",
+                             name="relief_pressure")
         if self.friction_static < self.friction_coulomb:
             raise _cross("friction_static", f"friction_static must be >= friction_coulomb "
                          f"({self.friction_coulomb:g} N), got {self.friction_static:g}",
                          friction_coulomb=f"friction_coulomb must be <= friction_static "
                          f"({self.friction_static:g} N), got {self.friction_coulomb:g}")
-        if not isinstance(self.counterbalance, bool):
-            raise ParamError(f"counterbalance must be true or false, got {self.counterbalance!r}")
+        # the fully open valve's flow, one land across the whole supply (the most it can pass)
+        opening = self.spool_max - self.valve_deadband
+        flow = self.flow_gain * opening * math.sqrt(self.supply_pressure - self.tank_pressure)
+        if flow > MAX_VALVE_FLOW:
+            why = (f"the fully open valve would pass flow_gain·(spool_max − valve_deadband)·"
+                   f"√(supply_pressure − tank_pressure) = {flow:.3g} m³/s, beyond "
+                   f"{MAX_VALVE_FLOW:g} m³/s (60 000 L/min, more than the largest valves)")
+            dp = math.sqrt(self.supply_pressure - self.tank_pressure)
+            raise _cross(
+                "flow_gain", f"flow_gain must be <= {MAX_VALVE_FLOW / (opening * dp):.3g} "
+                f"m²/(s·√Pa) here: above it {why}; got {self.flow_gain:g}",
+                spool_max=f"spool_max must be <= "
+                f"{self.valve_deadband + MAX_VALVE_FLOW / (self.flow_gain * dp):.3g} m at "
+                f"flow_gain {self.flow_gain:g} m²/(s·√Pa): above it {why}; got "
+                f"{self.spool_max:g}",
+                supply_pressure=f"supply_pressure must be <= "
+                f"{self.tank_pressure + (MAX_VALVE_FLOW / (self.flow_gain * opening))**2:.3g} Pa "
+                f"at flow_gain {self.flow_gain:g} m²/(s·√Pa): above it {why}; got "
+                f"{self.supply_pressure:g}")
 
 
 @dataclass(frozen=True)
 class SimParams:
     """Time stepping of the plant and the controller (DESIGN, 'Plant and actuator layer')."""
 
-    timestep: float = _f(1.0e-4, "s", "addition: physics step (semi-implicit Euler)")
-    control_rate: float = _f(1000.0, "Hz", "addition: controller rate, zero-order hold")
+    # 0.1 µs (a stiff model's stability limit many times over) to 10 ms (a control tick)
+    timestep: float = _f(1.0e-4, "s", "addition: physics step (semi-implicit Euler)", low=1.0e-7,
+                         high=0.01)
+    # 1 Hz to 1 MHz (a physics step of 1 µs per tick)
+    control_rate: float = _f(1000.0, "Hz", "addition: controller rate, zero-order hold",
+                             low=1.0, high=1.0e6)
+    # scales of the sensors' noise and resolution: none to 100x (σ 0.01 rad, 0.1 m tip, 10 MPa;
+    # a 10-bit angle encoder): beyond it the sensors read nothing of the boom
     sensor_noise: float = _f(
-        0.0, "-", "addition: noise scale; 1 = σ 1e-4 rad (θ), 1 mm (tip), 0.1 MPa (pressures)")
+        0.0, "-", "addition: noise scale; 1 = σ 1e-4 rad (θ), 1 mm (tip), 0.1 MPa (pressures)",
+        low=0.0, high=100.0)
     sensor_resolution: float = _f(
-        0.0, "-", "addition: quantisation scale; 1 = 2π/2^16 rad, 0.1 mm, P_s/2^16")
-    seed: int = _f(0, "-", "addition: seed of the sensor noise")
+        0.0, "-", "addition: quantisation scale; 1 = 2π/2^16 rad, 0.1 mm, P_s/2^16", low=0.0,
+        high=100.0)
+    # what a 64-bit seed holds
+    seed: int = _f(0, "-", "addition: seed of the sensor noise", low=0, high=2**63 - 1)
     identify_window: float = _f(
-        0.2, "s", "addition: rest before the move over which the payload is identified")
+        0.2, "s", "addition: rest before the move over which the payload is identified",
+        low=0.0, high=60.0)
 
     def __post_init__(self) -> None:
-        _check("timestep", self.timestep, "s", low=0.0, strict=True, high=0.01)
-        _check("control_rate", self.control_rate, "Hz", low=0.0, strict=True)
-        _check("sensor_noise", self.sensor_noise, "", low=0.0)
-        _check("sensor_resolution", self.sensor_resolution, "", low=0.0)
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ParamError(f"seed must be an integer >= 0, got {self.seed!r}")
-        _check("identify_window", self.identify_window, "s", low=0.0, high=60.0)
+        _check_fields(self)
         ratio = 1.0 / (self.control_rate * self.timestep)
         if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6 * ratio:
             tick = 1.0 / self.control_rate
@@ -345,11 +518,6 @@ class Params:
         """Combinations no physical boom has, or the integration cannot take (see the module
         docstring); each refusal says which range is accepted and why."""
         b, h, sim = self.boom, self.hydraulics, self.sim
-        if b.payload > MAX_PAYLOAD:
-            raise ParamError(f"payload must be <= {MAX_PAYLOAD:g} kg (100 t, the heaviest loads "
-                             f"of the largest mobile cranes; far beyond it the chain's mass "
-                             f"matrix is singular to double precision), got {b.payload:g}",
-                             name="payload")
         # static tip sag of the clamped boom, own weight and payload, linear theory
         load = G_STANDARD * b.length**3 * (b.mass / 8.0 + b.payload / 3.0)
         if load / b.EI > SAG_LIMIT * b.length:
@@ -422,7 +590,7 @@ class Params:
                 if f.name == name:
                     return group, f
         hint = suggest(str(name), Params.field_names())
-        raise ParamError(f"unknown parameter {name!r}; " + (hint + " " if hint else "")
+        raise ParamError(f"unknown parameter {shown(str(name))}; " + (hint + " " if hint else "")
                          + "(`mjflex params` lists every name with its unit)", name=str(name))
 
     def replace(self, **overrides: Any) -> Params:
@@ -457,13 +625,17 @@ def _parse_value(name: str, text: str) -> Any:
     if kind is int:
         try:
             return int(text)
-        except ValueError:
-            raise ParamError(f"{name} must be an integer, got {text!r}") from None
+        except ValueError:  # not an integer, or more digits than int() reads (4300)
+            raise ParamError(f"{name} must be an integer, got {shown(text)}") from None
     if kind is float:
         try:
-            return float(text)
+            value = float(text)
         except ValueError:
-            raise ParamError(f"{name} must be a number, got {text!r}") from None
+            raise ParamError(f"{name} must be a number, got {shown(text)}") from None
+        if math.isinf(value) and "inf" not in text.lower():  # 1e400, a 400-digit number
+            raise ParamError(f"{name} must be finite, got {shown(text)} (beyond the largest "
+                             "double, 1.8e+308)")
+        return value
     return text
 
 
@@ -478,10 +650,12 @@ def parse_assignments(items: list[str] | tuple[str, ...]) -> dict[str, Any]:
         name, sep, text = item.partition("=")
         name = name.strip()
         if not sep or not name:
-            raise ParamError(f"--set expects NAME=VALUE, got {item!r}")
+            raise ParamError(f"--set expects NAME=VALUE, got {shown(item)}")
         value = _parse_value(name, text)
         if name in out:
-            raise ParamError(f"--set {name} given twice ({out[name]!r} and {value!r}): give it "
-                             "once", name=name)
+            first, second = (repr(v) if isinstance(v, float) else shown(v)
+                             for v in (out[name], value))
+            raise ParamError(f"--set {name} given twice ({first} and {second}): give it once",
+                             name=name)
         out[name] = value
     return out

@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import functools
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,7 +33,7 @@ from mjflex.timeline import Timeline, TipForce, single_move
 __all__ = ["CONTROLLERS", "PLANTS", "RunSpec", "RunResult", "make_controller", "run",
            "run_batch", "record", "summary_line",
            "write_csv", "jsonable", "check_size", "trajectory_bytes", "MAX_DURATION_S",
-           "MEMORY_BUDGET_BYTES"]
+           "MEMORY_BUDGET_BYTES", "MAX_PHYSICS_STEPS"]
 
 CONTROLLERS = ("backstepping", "sliding-mode", "open-loop", "crane")
 PLANTS = ("mujoco", "analytic")
@@ -120,28 +121,47 @@ def make_controller(spec: RunSpec) -> Controller:
     raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {spec.controller!r}")
 
 
-@functools.lru_cache(maxsize=512)
 def min_move_time(params: Params, plant: str, theta0: float, target: float,
                   limit: float) -> float | None:
     """DESIGN's ``min_move_time_s``: the time [s] the plant takes from rest at ``theta0`` to
     first reach ``target`` [rad] with the valve commanded fully open (±``spool_max``) toward it,
     simulated on the same plant (the fastest any valve command can get there); ``None`` if it
     does not get there within ``limit`` seconds (or runs into a stop first). Cached per
-    parameter set and move."""
-    sim = make_plant(plant, params)
-    obs = sim.reset(theta0)
-    sign = 1.0 if target >= theta0 else -1.0
-    spool = sign * params.hydraulics.spool_max
-    for _ in range(int(round(limit * params.sim.control_rate))):
-        try:
+    parameter set and move.
+
+    A side run that cannot be simulated (it diverges, leaves the stroke, or the plant refuses
+    the set-up) is ``None`` too, never an exception: the run it belongs to is reported whole,
+    and a ``RuntimeWarning`` says why (the CLI puts it in the run's ``warnings``)."""
+    value, note = _min_move_time(params, plant, theta0, target, limit)
+    if note:
+        warnings.warn(note, RuntimeWarning, stacklevel=2)
+    return value
+
+
+@functools.lru_cache(maxsize=512)
+def _min_move_time(params: Params, plant: str, theta0: float, target: float,
+                   limit: float) -> tuple[float | None, str]:
+    """:func:`min_move_time`'s value and, when it is ``None`` because the side run failed, why."""
+    from mjflex.interface import SimulationError
+
+    what = (f"min_move_time_s is null: the fully open valve's side run "
+            f"({math.degrees(theta0):.4g} -> {math.degrees(target):.4g} deg)")
+    t = 0.0
+    try:
+        sim = make_plant(plant, params)
+        obs = sim.reset(theta0)
+        sign = 1.0 if target >= theta0 else -1.0
+        spool = sign * params.hydraulics.spool_max
+        for _ in range(int(round(limit * params.sim.control_rate))):
             obs = sim.advance(spool)
-        except ValueError:
-            return None
-        if (obs.theta - target) * sign >= 0.0:
-            return float(obs.t)
-        if getattr(sim, "end_stop_time", 0.0) > 0.0:
-            return None
-    return None
+            t = float(obs.t)
+            if (obs.theta - target) * sign >= 0.0:
+                return float(obs.t), ""
+            if getattr(sim, "end_stop_time", 0.0) > 0.0:
+                return None, ""
+    except (ValueError, ArithmeticError, SimulationError) as exc:
+        return None, f"{what} failed at t = {t:.4g} s: {exc}"
+    return None, ""
 
 
 def wants_min_move_time(spec: RunSpec) -> bool:
@@ -315,6 +335,12 @@ def write_csv(traj: Trajectory, path: str | Path) -> None:
 MAX_DURATION_S = 3600.0
 """Cap of simulated time per run [s]: an hour of crane work (a move takes seconds)."""
 
+MAX_PHYSICS_STEPS = 1.0e9
+"""Cap of physics steps per run (``duration / timestep``): at the 13-19 µs a closed-loop physics
+step took on one core (``mjflex bench --duration 2``, backstepping and crane, on the two-core
+machine this was written on), 10^9 steps are 3.6-5.3 hours; an hour simulated at the default
+1e-4 s timestep is 3.6e7 steps."""
+
 MEMORY_BUDGET_BYTES = 2 * 2**30
 """What the recorded trajectories of one command may take [bytes] (2 GiB)."""
 
@@ -332,11 +358,19 @@ def trajectory_bytes(params: Params, duration: float) -> int:
 
 def check_size(params: Params, duration: float, *, runs: int = 1,
                option: str = "duration") -> None:
-    """Refuse (ValueError naming ``option``) a run longer than :data:`MAX_DURATION_S` or
-    ``runs`` runs whose recorded trajectories would not fit :data:`MEMORY_BUDGET_BYTES`."""
+    """Refuse (ValueError naming ``option``) a run longer than :data:`MAX_DURATION_S`, of more
+    than :data:`MAX_PHYSICS_STEPS` physics steps (naming ``timestep`` too), or ``runs`` runs whose
+    recorded trajectories would not fit :data:`MEMORY_BUDGET_BYTES`."""
     if not math.isfinite(duration) or duration > MAX_DURATION_S:
         raise ValueError(f"{option} must be <= {MAX_DURATION_S:g} s of simulated time (the cap "
                          f"per run), got {duration:g}")
+    dt = params.sim.timestep
+    if duration / dt > MAX_PHYSICS_STEPS:
+        raise ValueError(
+            f"{option} {duration:g} s at timestep {dt:g} s is {duration / dt:.3g} physics steps, "
+            f"beyond the cap of {MAX_PHYSICS_STEPS:.0e} per run (hours of computing at ~15 µs "
+            f"a step); at most {MAX_PHYSICS_STEPS * dt:.4g} s at this timestep, or set "
+            f"timestep >= {duration / MAX_PHYSICS_STEPS:.3g} s")
     need = runs * trajectory_bytes(params, duration)
     if need > MEMORY_BUDGET_BYTES:
         per_s = runs * (trajectory_bytes(params, 2.0) - trajectory_bytes(params, 1.0))

@@ -18,28 +18,35 @@ Dask a point whose worker dies is retried once on another worker, then reported 
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import json
+import logging
 import math
 import os
 import signal
+import stat
 import sys
-from collections.abc import Callable, Iterable, Sequence
+import threading
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from mjflex.params import ParamError, parse_assignments
-from mjflex.simulate import RunResult, RunSpec, record, run
+from mjflex import _interrupt
+from mjflex.params import ParamError, check_value, parse_assignments, shown
 from mjflex.table1 import BETA_RANGE, PAYLOAD_RANGE
+
+if TYPE_CHECKING:  # the simulation (numpy, numba, MuJoCo) loads when a point runs: the CLI
+    # refuses a bad --set before paying for it
+    from mjflex.simulate import RunResult, RunSpec
 
 __all__ = ["grid", "parse_grid", "parse_ranges", "monte_carlo", "run_many", "run_one_record",
            "specs_for", "default_workers", "Progress", "summarize", "MC_BOUNDS", "ENGINES",
            "failed_record", "MAX_POINTS", "check_points", "grid_size", "point_key",
-           "PartialLog", "SchedulerError", "SCHEDULER_TIMEOUT_S"]
+           "PartialLog", "PartialLogError", "SchedulerError", "SCHEDULER_TIMEOUT_S"]
 
 ENGINES = ("local", "process", "dask")
 MC_BOUNDS = {"payload": PAYLOAD_RANGE, "beta_e": BETA_RANGE}  # Table 1 ranges
@@ -56,7 +63,8 @@ def check_points(count: int, what: str) -> None:
     """Refuse (ValueError naming ``what``) more than :data:`MAX_POINTS` points."""
     if count > MAX_POINTS:
         raise ValueError(f"{what} must give at most {MAX_POINTS} points (the cap of one sweep: "
-                         f"its records are held in memory and written together), got {count}; "
+                         f"its records are held in memory and written together), got "
+                         f"{shown(count)}; "
                          "split the sweep")
 
 
@@ -74,6 +82,8 @@ def parse_grid(items: Sequence[str]) -> dict[str, list[Any]]:
             raise ParamError(f"--set expects NAME=V1,V2,..., got {item!r}")
         values = [parse_assignments([f"{name.strip()}={v}"])[name.strip()]
                   for v in text.split(",")]
+        for value in values:  # each on its own range now, before the simulation is loaded
+            check_value(name.strip(), value)
         if name.strip() in out:
             raise ParamError(f"--set {name.strip()} given twice; list its values once: "
                              f"{name.strip()}=V1,V2,...")
@@ -95,10 +105,21 @@ def parse_ranges(items: Sequence[str]) -> tuple[dict[str, tuple[float, float]], 
             lo = parse_assignments([f"{name}={lo_text}"])[name]
             hi = parse_assignments([f"{name}={hi_text}"])[name]
             if not isinstance(lo, float) or not isinstance(hi, float) or not lo <= hi:
-                raise ParamError(f"--set {name}=LO:HI needs numbers with LO <= HI, got {text!r}")
+                raise ParamError(f"--set {name}=LO:HI needs numbers with LO <= HI, got "
+                                 f"{shown(text)}")
+            for bound, value in (("LO", lo), ("HI", hi)):  # both ends drawable: each accepted
+                try:
+                    check_value(name, value)
+                except ParamError as exc:
+                    item_text = f"{name}={text}" if len(text) <= 60 else shown(item)
+                    raise ParamError(f"--set {item_text}: {bound} {value:g} is refused: {exc}",
+                                     name=name) from None
             ranges[name] = (lo, hi)
         else:
-            fixed.update(parse_assignments([item]))
+            value = parse_assignments([item])
+            for key, v in value.items():
+                check_value(key, v)
+            fixed.update(value)
     return ranges, fixed
 
 
@@ -113,6 +134,8 @@ def monte_carlo(samples: int, seed: int,
         raise ValueError(f"samples must be >= 1, got {samples}")
     fixed = dict(fixed or {})
     bounds = {n: b for n, b in {**MC_BOUNDS, **(ranges or {})}.items() if n not in fixed}
+    import numpy as np
+
     rng = np.random.default_rng(seed)
     names = sorted(bounds)
     draws = {n: rng.uniform(bounds[n][0], bounds[n][1], samples) for n in names}
@@ -151,6 +174,8 @@ def grid(axes: dict[str, Sequence[Any]]) -> list[dict[str, Any]]:
 def run_guarded(spec: RunSpec) -> RunResult | str:
     """:func:`~mjflex.simulate.run`, or the text of the exception it raised (one bad point of
     a sweep or a reproduction must not lose the others)."""
+    from mjflex.simulate import run
+
     try:
         return run(spec)
     except Exception as exc:  # noqa: BLE001 - reported by the caller
@@ -167,6 +192,8 @@ def failed_record(spec: RunSpec, failure: str) -> dict[str, Any]:
 
 def run_one_record(spec: RunSpec) -> dict[str, Any]:
     """The ``simulate --json`` record of one spec; an exception becomes a failed record."""
+    from mjflex.simulate import record
+
     res = run_guarded(spec)
     if isinstance(res, str):
         return failed_record(spec, res)
@@ -221,20 +248,29 @@ def run_many(specs: Iterable[RunSpec], workers: int = 1,
             results[i] = fut.result()
             if on_result:
                 on_result(i, results[i])
-    except BaseException:  # Ctrl-C or a failing callback: drop the queued points, stop now
+    except BaseException as exc:  # Ctrl-C, SIGTERM or a failing callback: drop the queued
+        # points, stop now; the workers ignore SIGINT and SIGTERM (the parent's to handle)
         procs = list((getattr(pool, "_processes", None) or {}).values())  # gone after shutdown
         for proc in procs:
-            proc.terminate()
+            proc.kill()
         pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:  # reaped, not left as zombies or orphans
+            proc.join(timeout=5.0)
+        if isinstance(exc, BrokenProcessPool) and _interrupt.requested():
+            # a signal to the whole process group reached a worker that had not yet ignored
+            # it: the pool broke because of the interrupt, and the interrupt is what to report
+            _interrupt.check()
         raise
     pool.shutdown()
     return results
 
 
 def _worker_setup() -> None:
-    """A pool process: Ctrl-C is the parent's to handle; MuJoCo's warnings go to the sink of
+    """A pool process: Ctrl-C and SIGTERM are the parent's to handle (it ends the workers with
+    SIGKILL once it has kept what finished); MuJoCo's warnings go to the sink of
     :func:`mjflex.mujoco_plant.mujoco_warnings`, not to stderr and MUJOCO_LOG.TXT."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, signal.SIG_IGN)
     from mjflex.mujoco_plant import _capture_mujoco_warnings
 
     _capture_mujoco_warnings()
@@ -266,7 +302,7 @@ def _run_batches(specs: list[RunSpec], workers: int, fn: Callable[[RunSpec], Any
                  on_result: Callable[[int, Any], None] | None) -> list[Any]:
     import numba
 
-    from mjflex.simulate import MEMORY_BUDGET_BYTES, run_batch, trajectory_bytes
+    from mjflex.simulate import MEMORY_BUDGET_BYTES, record, run_batch, trajectory_bytes
 
     results: list[Any] = [None] * len(specs)
     size = min(BATCH, max(workers, math.ceil(len(specs) / max(1, math.ceil(len(specs) / BATCH)))))
@@ -305,17 +341,22 @@ def _run_dask(specs: list[RunSpec], workers: int, fn: Callable[[RunSpec], Any],
         raise RuntimeError("the dask engine needs dask.distributed: "
                            "pip install 'mjflex[dask]'") from None
     results: list[Any] = [None] * len(specs)
+    cluster = client = None
     # A dying worker's task is rescheduled once on another worker, then reported.
     with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
-        if scheduler:
-            cluster = None
-            client = _connect(Client, scheduler)
-        else:
-            # one process per worker, so a dying worker takes only its own point with it
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   host="127.0.0.1", dashboard_address=None)
-            client = Client(cluster)
         try:
+            if scheduler:
+                client = _connect(Client, scheduler)
+            else:
+                # one process per worker, so a dying worker takes only its own point with it;
+                # the workers leave Ctrl-C and SIGTERM to this process (_signals_held), and
+                # distributed's log lines (a worker closed mid-task...) stay off the terminal
+                with _signals_held():
+                    cluster = LocalCluster(n_workers=min(workers, max(1, len(specs))),
+                                           threads_per_worker=1, processes=True,
+                                           host="127.0.0.1", dashboard_address=None,
+                                           silence_logs=logging.CRITICAL)
+                    client = Client(cluster)
             futures = [client.submit(fn, spec, pure=False) for spec in specs]
             index = {f.key: i for i, f in enumerate(futures)}
             for fut in dask_completed(futures):
@@ -327,10 +368,36 @@ def _run_dask(specs: list[RunSpec], workers: int, fn: Callable[[RunSpec], Any],
                 if on_result:
                     on_result(i, results[i])
         finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+            with _signals_held():  # a second Ctrl-C does not cut the workers' shutdown short
+                if client is not None:
+                    client.close()
+                if cluster is not None:
+                    cluster.close()
     return results
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """SIGINT and SIGTERM held back (blocked) in this thread for the block, and so in every
+    thread and process started from it: the local cluster's threads, and the worker processes
+    they spawn, keep them blocked for good (Ctrl-C at a terminal reaches the whole process
+    group: the parent handles it, ends the cluster, and no worker prints a traceback). A signal
+    that arrives meanwhile is delivered when the block ends, not lost. Outside the main thread
+    (where no handler runs) the block runs as it is."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    # multiprocessing starts its resource tracker with the first spawned process, and unblocks
+    # SIGINT and SIGTERM in the thread that started it afterwards (3.11's resource_tracker):
+    # started now, it leaves the mask alone
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, _interrupt.HANDLED)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def _connect(client_type: Any, address: str) -> Any:
@@ -350,17 +417,23 @@ def _connect(client_type: Any, address: str) -> Any:
 
 
 class Progress:
-    """Progress of a sweep on stderr (a :mod:`tqdm` bar: rewritten in place on a terminal),
-    as an ``on_result(index, result)`` callback; failed points are counted beside it."""
+    """Progress of a sweep on stderr (a :mod:`tqdm` bar rewritten in place, on a terminal only:
+    piped or redirected, nothing), as an ``on_result(index, result)`` callback; failed points
+    are counted beside it."""
 
     def __init__(self, total: int, stream: Any = None, *, initial: int = 0,
                  disable: bool = False) -> None:
         from tqdm import tqdm
 
         self.total, self.done, self.failed = total, initial, 0
-        self.bar = tqdm(total=total, initial=initial, file=stream if stream is not None
-                        else sys.stderr, unit="point", disable=disable, dynamic_ncols=True,
-                        mininterval=0.5, leave=True)
+        stream = stream if stream is not None else sys.stderr
+        try:  # a bar only on a terminal: piped elsewhere it would be control characters
+            tty = stream.isatty()
+        except (AttributeError, ValueError):
+            tty = False
+        self.bar = tqdm(total=total, initial=initial, file=stream, unit="point",
+                        disable=disable or not tty, dynamic_ncols=True, mininterval=0.5,
+                        leave=True)
 
     def __call__(self, index: int, result: Any) -> None:
         self.done += 1
@@ -385,6 +458,39 @@ def point_key(spec: RunSpec) -> str:
         "timeline": repr(spec.timeline), "preset": spec.preset}, sort_keys=True)
 
 
+MAX_LINE_BYTES = 64 * 2**20
+"""Longest line of a partial log read back (a record is a few kB; one with a thousand segments
+a few hundred kB)."""
+
+
+class PartialLogError(ValueError):
+    """A sweep's partial log that cannot be read back: not a file, or a line that is not a
+    record it wrote (the CLI refuses it, exit 2)."""
+
+
+def _strerror(exc: OSError) -> str:
+    return (exc.strerror or str(exc)).lower()
+
+
+def _logged(item: Any) -> tuple[str, dict[str, Any]]:
+    """``(key, record)`` of one line of a partial log, or ValueError saying what is wrong."""
+    if not isinstance(item, dict) or not isinstance(item.get("key"), str) \
+            or not isinstance(item.get("record"), dict):
+        raise ValueError('not an object {"key": text, "record": object}')
+    rec = item["record"]
+    if not isinstance(rec.get("params"), dict):
+        raise ValueError("its record has no params object")
+    settling = rec.get("settling_time_s")
+    if settling is not None and (isinstance(settling, bool)
+                                 or not isinstance(settling, (int, float))):
+        raise ValueError(f"settling_time_s must be a number or null, got {shown(settling)}")
+    if not isinstance(rec.get("failure"), (str, type(None))):
+        raise ValueError(f"failure must be text or null, got {shown(rec.get('failure'))}")
+    if not isinstance(rec.get("failed", False), bool):
+        raise ValueError(f"failed must be true or false, got {shown(rec.get('failed'))}")
+    return item["key"], rec
+
+
 class PartialLog:
     """A sweep's finished points as they arrive: JSON Lines ``{"key", "record"}`` in
     ``<json>.partial.jsonl`` beside the final JSON, flushed line by line and held under an
@@ -398,22 +504,45 @@ class PartialLog:
         self._fh: Any = None
 
     def load(self) -> dict[str, dict[str, Any]]:
-        """The finished records by :func:`point_key`; a torn last line (a killed writer) and
-        points lost with a dask worker are left out (they run again)."""
+        """The finished records by :func:`point_key`; a torn last line (a killed writer: no
+        newline at its end) and points lost with a dask worker are left out (they run again).
+        Anything else that is not a record this log wrote (a directory or a device at its name,
+        bytes that are not UTF-8 JSON, a line of another shape, a line over
+        :data:`MAX_LINE_BYTES`) raises :class:`PartialLogError` naming the file and the line."""
         done: dict[str, dict[str, Any]] = {}
+        where = shown(str(self.path))
         try:
-            text = self.path.read_text(encoding="utf-8")
+            st = os.stat(self.path)
         except FileNotFoundError:
             return done
-        for line in text.splitlines():
-            try:
-                item = json.loads(line)
-                key, rec = item["key"], item["record"]
-            except (ValueError, KeyError, TypeError):
-                continue
-            if str(rec.get("failure") or "").startswith("lost:"):
-                continue
-            done[key] = rec
+        except OSError as exc:
+            raise PartialLogError(f"cannot read {where}: {_strerror(exc)}") from None
+        if not stat.S_ISREG(st.st_mode):
+            raise PartialLogError(f"{where} is not a file (a sweep keeps its finished points in a "
+                                  "regular file at that name): remove it or give another --json")
+        try:
+            with open(self.path, "rb") as fh:
+                for number in itertools.count(1):
+                    raw = fh.readline(MAX_LINE_BYTES + 1)
+                    if not raw:
+                        break
+                    torn = not raw.endswith(b"\n")
+                    try:
+                        if len(raw) > MAX_LINE_BYTES:
+                            raise ValueError(f"longer than {MAX_LINE_BYTES // 2**20} MiB")
+                        key, rec = _logged(json.loads(raw.decode("utf-8")))
+                    except ValueError as exc:
+                        if torn and len(raw) <= MAX_LINE_BYTES:
+                            break  # the last line, cut short by a killed writer
+                        raise PartialLogError(
+                            f"{where} line {number} is not a finished sweep point ({exc}): not "
+                            "written by mjflex sweep, or damaged; delete the file to start "
+                            "over") from None
+                    if str(rec.get("failure") or "").startswith("lost:"):
+                        continue
+                    done[key] = rec
+        except OSError as exc:
+            raise PartialLogError(f"cannot read {where}: {_strerror(exc)}") from None
         return done
 
     def open(self, keep: dict[str, dict[str, Any]]) -> None:
@@ -422,7 +551,10 @@ class PartialLog:
 
         from mjflex.outputs import OutputError
 
-        self._fh = open(self.path, "a+", encoding="utf-8")  # noqa: SIM115 - closed by close()
+        try:
+            self._fh = open(self.path, "a+", encoding="utf-8")  # noqa: SIM115 - see close()
+        except OSError as exc:
+            raise OutputError(f"cannot write {shown(str(self.path))}: {_strerror(exc)}") from None
         try:
             fcntl.flock(self._fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:

@@ -23,19 +23,38 @@ and radians. :func:`load_scenario` reads the TOML form of ``mjflex simulate --sc
 
 Times name control ticks: an event at t acts from tick round(t · control_rate) on, i.e. over the
 physics steps of [t, t + 1/control_rate). A bad file raises :class:`ScenarioError` naming the key
-and the value.
+and the value; so does one beyond the caps that keep a hostile file from hanging the command: more
+than :data:`MAX_SCENARIO_BYTES` (read with that limit, so ``/dev/zero`` ends at once), tables
+nested deeper than the TOML parser recurses, more than :data:`MAX_MOVES` moves or
+:data:`MAX_EVENTS` events, a payload above the parameters' cap (``params.MAX_PAYLOAD``), a tip
+force beyond :data:`MAX_TIP_FORCE`.
 """
 
 from __future__ import annotations
 
 import math
+import sys
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from mjflex.params import MAX_PAYLOAD, shown
+
 __all__ = ["Move", "PayloadChange", "TipForce", "Event", "Timeline", "Scenario",
-           "ScenarioError", "load_scenario", "parse_scenario", "single_move"]
+           "ScenarioError", "load_scenario", "parse_scenario", "single_move",
+           "MAX_SCENARIO_BYTES", "MAX_MOVES", "MAX_EVENTS", "MAX_TIP_FORCE"]
+
+MAX_SCENARIO_BYTES = 2**20
+"""Largest scenario file read [bytes] (1 MiB: a move or an event is ~30 bytes; the parser takes
+~1 s per MiB)."""
+MAX_MOVES = 1000
+"""Most moves of one timeline: a move takes seconds, and 1000 of them fill the 3600 s a run may
+last (mjflex.simulate.MAX_DURATION_S) at one every 3.6 s."""
+MAX_EVENTS = 1000
+"""Most events of one timeline (as many as moves)."""
+MAX_TIP_FORCE = 1.0e7
+"""Largest tip force component [N]: the weight of 1000 t, ten times the heaviest payload."""
 
 
 class ScenarioError(ValueError):
@@ -86,6 +105,10 @@ class Timeline:
     def __post_init__(self) -> None:
         if not self.moves:
             raise ScenarioError("a timeline needs at least one move (moves is empty)")
+        for kind, items, cap in (("moves", self.moves, MAX_MOVES),
+                                 ("events", self.events, MAX_EVENTS)):
+            if len(items) > cap:
+                raise ScenarioError(_too_many(kind, cap, len(items)))
         if self.moves[0].at != 0.0:
             raise ScenarioError(f"moves[0].at must be 0 (the target from the start), "
                                 f"got {self.moves[0].at:g}")
@@ -143,35 +166,51 @@ _MOVE = ("at", "theta")
 _EVENT = ("at", "payload", "tip_force", "duration")
 
 
-def _number(where: str, value: Any, *, low: float | None = None, strict: bool = False) -> float:
+def _number(where: str, value: Any, *, low: float | None = None, strict: bool = False,
+            high: float | None = None, unit: str = "") -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"{where} must be a number, got {value!r}")
+        raise ScenarioError(f"{where} must be a number, got {shown(value)}")
+    if isinstance(value, int) and abs(value) > 1e300:  # TOML integers have any length
+        raise ScenarioError(f"{where} must be finite, got {shown(value)}")
     value = float(value)
+    u = f" {unit}" if unit else ""
     if not math.isfinite(value):
         raise ScenarioError(f"{where} must be finite, got {value}")
     if low is not None and (value <= low if strict else value < low):
-        raise ScenarioError(f"{where} must be {'>' if strict else '>='} {low:g}, got {value:g}")
+        raise ScenarioError(f"{where} must be {'>' if strict else '>='} {low:g}{u}, got "
+                            f"{value:g}")
+    if high is not None and value > high:
+        raise ScenarioError(f"{where} must be <= {high:g}{u}, got {value:g}")
     return value
 
 
 def _table(where: str, value: Any, keys: tuple[str, ...]) -> dict[str, Any]:
     if not isinstance(value, dict):
-        raise ScenarioError(f"{where} must be a table, got {value!r}")
+        raise ScenarioError(f"{where} must be a table, got {shown(value)}")
     for key in value:
         if key not in keys:
             from mjflex._text import suggest
 
             hint = suggest(key, keys)
-            raise ScenarioError(f"unknown key {where}.{key}" if where else f"unknown key {key}"
+            name = shown(key)[1:-1]
+            raise ScenarioError(f"unknown key {where}.{name}" if where else f"unknown key {name}"
                                 + (f"; {hint}" if hint else "")
                                 + f" (known: {', '.join(keys)})")
     return value
 
 
-def _list(where: str, value: Any) -> list[Any]:
+def _list(where: str, value: Any, cap: int) -> list[Any]:
     if not isinstance(value, list):
-        raise ScenarioError(f"{where} must be an array of tables ([[{where}]]), got {value!r}")
+        raise ScenarioError(f"{where} must be an array of tables ([[{where}]]), got "
+                            f"{shown(value)}")
+    if len(value) > cap:
+        raise ScenarioError(_too_many(where, cap, len(value)))
     return value
+
+
+def _too_many(kind: str, cap: int, count: int) -> str:
+    return (f"{kind} must be at most {cap} entries (a move takes seconds: {cap} fill an hour, the "
+            f"longest run), got {count}")
 
 
 def parse_scenario(data: dict[str, Any]) -> Scenario:
@@ -180,7 +219,7 @@ def parse_scenario(data: dict[str, Any]) -> Scenario:
     if "moves" not in data:
         raise ScenarioError("a scenario needs [[moves]] (at least one target)")
     moves = []
-    for i, item in enumerate(_list("moves", data["moves"])):
+    for i, item in enumerate(_list("moves", data["moves"], MAX_MOVES)):
         where = f"moves[{i}]"
         item = _table(where, item, _MOVE)
         for key in _MOVE:
@@ -189,7 +228,7 @@ def parse_scenario(data: dict[str, Any]) -> Scenario:
         moves.append(Move(_number(f"{where}.at", item["at"], low=0.0),
                           math.radians(_number(f"{where}.theta", item["theta"]))))
     events: list[Event] = []
-    for i, item in enumerate(_list("events", data.get("events", []))):
+    for i, item in enumerate(_list("events", data.get("events", []), MAX_EVENTS)):
         where = f"events[{i}]"
         item = _table(where, item, _EVENT)
         if "at" not in item:
@@ -203,14 +242,16 @@ def parse_scenario(data: dict[str, Any]) -> Scenario:
             if "duration" in item:
                 raise ScenarioError(f"{where}.duration applies to tip_force events only "
                                     "(a payload change is an instant)")
+            # the payload parameter's own cap (params.MAX_PAYLOAD): the same crane
             events.append(PayloadChange(at, _number(f"{where}.payload", item["payload"],
-                                                    low=0.0)))
+                                                    low=0.0, high=MAX_PAYLOAD, unit="kg")))
         else:
             force = item["tip_force"]
             if not isinstance(force, list) or len(force) != 2:
-                raise ScenarioError(f"{where}.tip_force must be [fx, fz] in N, got {force!r}")
-            fx = _number(f"{where}.tip_force[0]", force[0])
-            fz = _number(f"{where}.tip_force[1]", force[1])
+                raise ScenarioError(f"{where}.tip_force must be [fx, fz] in N, got "
+                                    f"{shown(force)}")
+            fx, fz = (_number(f"{where}.tip_force[{k}]", force[k], low=-MAX_TIP_FORCE,
+                              high=MAX_TIP_FORCE, unit="N") for k in (0, 1))
             duration = (None if "duration" not in item else
                         _number(f"{where}.duration", item["duration"], low=0.0, strict=True))
             events.append(TipForce(at, fx, fz, duration))
@@ -223,8 +264,8 @@ def parse_scenario(data: dict[str, Any]) -> Scenario:
             from mjflex._text import suggest
 
             hint = suggest(str(preset), PRESETS)
-            raise ScenarioError(f"preset must be one of {', '.join(PRESETS)}, got {preset!r}"
-                                + (f"; {hint}" if hint else ""))
+            raise ScenarioError(f"preset must be one of {', '.join(PRESETS)}, got "
+                                f"{shown(preset)}" + (f"; {hint}" if hint else ""))
     duration = data.get("duration")
     if duration is not None:
         duration = _number("duration", duration, low=0.0, strict=True)
@@ -236,19 +277,37 @@ def parse_scenario(data: dict[str, Any]) -> Scenario:
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read a scenario TOML file (ScenarioError for a missing, unreadable or bad file)."""
+    """Read a scenario TOML file (ScenarioError for a missing, unreadable or bad file, one
+    larger than :data:`MAX_SCENARIO_BYTES` or nested deeper than the parser recurses)."""
+    from mjflex.outputs import shown_path
+
     path = Path(path)
+    where = shown_path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        with open(path, "rb") as fh:  # at most the cap and one byte: /dev/zero ends here
+            raw = fh.read(MAX_SCENARIO_BYTES + 1)
     except OSError as exc:
-        raise ScenarioError(f"cannot read scenario {str(path)!r}: {exc.strerror}") from None
+        raise ScenarioError(f"cannot read scenario {where}: "
+                            f"{(exc.strerror or str(exc)).lower()}") from None
+    if len(raw) > MAX_SCENARIO_BYTES:
+        raise ScenarioError(f"scenario {where} is larger than {MAX_SCENARIO_BYTES // 2**20} MiB "
+                            "(a scenario is a few kB of moves and events)")
+    try:
+        text = raw.decode("utf-8")
     except UnicodeDecodeError:
-        raise ScenarioError(f"scenario {str(path)!r} is not UTF-8 text") from None
+        raise ScenarioError(f"scenario {where} is not UTF-8 text") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"scenario {str(path)!r} is not valid TOML: {exc}") from None
+        raise ScenarioError(f"scenario {where} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(f"scenario {where} nests arrays or tables deeper than the TOML "
+                            "parser recurses (a scenario needs two levels)") from None
+    except ValueError:  # an integer of more digits than Python converts
+        raise ScenarioError(f"scenario {where} holds an integer of more than "
+                            f"{sys.get_int_max_str_digits()} digits (no number a scenario "
+                            "takes)") from None
     try:
         return parse_scenario(data)
     except ScenarioError as exc:
-        raise ScenarioError(f"scenario {str(path)!r}: {exc}") from None
+        raise ScenarioError(f"scenario {where}: {exc}") from None
