@@ -91,20 +91,21 @@ def test_params_json_lists_every_field(capsys):
     assert [r["name"] for r in rows] == Params.field_names()
     defaults = Params().flat()
     for row in rows:
-        assert set(row) == {"name", "group", "unit", "default", "source"}
+        assert set(row) == {"name", "group", "unit", "default", "range", "range_text", "source"}
         assert row["unit"] and row["source"], row
         assert row["default"] == defaults[row["name"]]
         assert getattr(Params(), row["group"]) is not None
     by_name = {r["name"]: r for r in rows}
     assert by_name["payload"]["unit"] == "kg" and by_name["payload"]["group"] == "boom"
     assert by_name["pressure_clamp"]["default"] is True
+    assert by_name["payload"]["range"] == [0.0, 1e5]  # what `--set payload=` accepts, kg
 
 
 def test_params_table_and_file(capsys, tmp_path):
     path = tmp_path / "params.json"
     assert main(["params", "--json", str(path)]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert lines[0].split() == ["name", "group", "unit", "default", "source"]
+    assert lines[0].split() == ["name", "group", "unit", "default", "range", "source"]
     assert len(lines) == 2 + len(Params.field_names())
     beta = next(line for line in lines if line.startswith("beta_e "))
     assert beta.split()[1:4] == ["hydraulics", "Pa", "1.5e+09"]
