@@ -197,12 +197,16 @@ def test_segment_metrics_of_a_synthetic_two_move_run():
     t = np.arange(0, 6.0001, 1e-3)
     th = np.where(t < 3, 1 - np.exp(-5 * t), 1 - 0.5 * (1 - np.exp(-5 * (t - 3))))
     segs = segment_metrics(t, th, 0.0, [(0.0, 1.0), (3.0, 0.5)])
-    assert segs[0]["settling_time_s"] == pytest.approx(math.log(50) / 5, abs=2e-3)
-    assert segs[1]["settling_time_s"] == pytest.approx(math.log(50) / 5, abs=2e-3)
+    # on the 1 ms grid: the first sample inside the band, at most one sample after ln(50)/5
+    entry = t[np.argmax(np.abs(th - 1.0) <= 0.02)]
+    assert 0.0 <= entry - math.log(50) / 5 <= 1e-3 + 1e-12
+    assert segs[0]["settling_time_s"] == pytest.approx(entry, abs=1e-12)
+    assert segs[1]["settling_time_s"] == pytest.approx(entry, abs=1e-9)  # the same lag from 3 s
     assert segs[0]["overshoot_pct"] == 0.0 and segs[1]["overshoot_pct"] == 0.0
     assert segs[1]["step_deg"] == pytest.approx(math.degrees(-0.5))
-    # after first settling (dwell 0.5 s) the largest deviation is the entry edge of the band
-    assert segs[0]["max_deviation_deg"] == pytest.approx(math.degrees(0.02), rel=2e-2)
+    # after first settling (dwell 0.5 s) the largest deviation is the one at the entry sample
+    assert segs[0]["max_deviation_deg"] == pytest.approx(math.degrees(math.exp(-5 * entry)),
+                                                         rel=1e-9)
     assert run_status(None, segs, 0.0) == "settled"
 
 
