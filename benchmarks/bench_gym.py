@@ -44,7 +44,7 @@ import numpy as np
 
 import mjflex
 from mjflex.gym import FlexBoomEnv, FlexBoomVectorEnv
-from mjflex.tick_loop import ObservedBatch
+from mjflex.plants.tick_loop import ObservedBatch
 
 CORES = os.cpu_count() or 1
 

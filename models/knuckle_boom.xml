@@ -13,7 +13,7 @@
     <site size="0.05" rgba="0.2 0.2 0.9 1"/>
   </default>
   <custom>
-    <!-- per-cylinder hydraulic parameters (mjflex.model_plant): the areas; the rest
+    <!-- per-cylinder hydraulic parameters (mjflex.plants.model_plant): the areas; the rest
          (supply, valve, oil, friction, stops) from the plant's Params -->
     <numeric name="cyl_boom/area_bore" data="0.007853981634"/>
     <numeric name="cyl_boom/area_rod" data="0.005026548246"/>
@@ -148,7 +148,7 @@
   </tendon>
   <actuator>
     <!-- force along each cylinder, + extends: ctrl + biasprm[2] * velocity, set every
-         physics step by the hydraulic layer (mjflex.engine) -->
+         physics step by the hydraulic layer (mjflex.plants.engine) -->
     <general name="cyl_boom" tendon="cyl_boom" gainprm="1" biastype="affine" biasprm="0 0 0"/>
     <general name="cyl_jib" tendon="cyl_jib" gainprm="1" biastype="affine" biasprm="0 0 0"/>
   </actuator>

@@ -13,7 +13,7 @@ from mjflex.beam import beta_l_roots
 from mjflex.controllers import OpenLoopStep
 from mjflex.hydraulics.stepper import STATE_FIELDS
 from mjflex.params import Params
-from mjflex.plant import AnalyticPlant, MujocoPlant
+from mjflex.plants import AnalyticPlant, MujocoPlant
 from mjflex.presets import preset_params
 from mjflex.rollout import rollout
 from mjflex.simulate import RunSpec, run

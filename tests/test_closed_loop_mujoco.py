@@ -23,7 +23,7 @@ from mjflex import fe
 from mjflex.analytic import ArmModel
 from mjflex.controllers.estimation import calibrate_stiffness, identify_payload
 from mjflex.params import Params
-from mjflex.plant import AnalyticPlant, MujocoPlant
+from mjflex.plants import AnalyticPlant, MujocoPlant
 from mjflex.simulate import RunSpec, run
 
 TH0, THF = math.radians(30), math.radians(60)
@@ -271,7 +271,7 @@ def test_observer_converges_on_its_own_model():
 
 def test_sensor_noise_has_the_stated_standard_deviations():
     # 4000 readings: the sample σ is within 5 % of the reference level (its standard error ≈ 1 %)
-    from mjflex.sensors import NOISE, SensorModel
+    from mjflex.plants.sensors import NOISE, SensorModel
 
     p = Params().replace(sensor_noise=2.0, seed=5)
     obs = MujocoPlant(p).reset(TH0)

@@ -42,7 +42,7 @@ from mjflex.controllers.surface import (
 from mjflex.hydraulics import HydraulicCylinder
 from mjflex.metrics import compute_metrics
 from mjflex.params import Params
-from mjflex.plant import AnalyticPlant
+from mjflex.plants import AnalyticPlant
 from mjflex.rollout import rollout
 
 TH0, THF = math.radians(30), math.radians(60)

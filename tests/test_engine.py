@@ -13,9 +13,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjflex import engine
+from mjflex.plants import engine
 from mjflex.controllers import OpenLoopStep
-from mjflex.mujoco_plant import MujocoPlant
+from mjflex.plants.mujoco_plant import MujocoPlant
 from mjflex.params import Params
 from mjflex.rollout import rollout
 from mjflex.simulate import RunSpec, run
@@ -36,7 +36,7 @@ import numpy as np
 from mjflex import _jit
 assert not _jit.HAVE_NUMBA, "the reference must run without numba"
 from mjflex.controllers import OpenLoopStep
-from mjflex.mujoco_plant import MujocoPlant
+from mjflex.plants.mujoco_plant import MujocoPlant
 from mjflex.params import Params
 from mjflex.rollout import rollout
 from mjflex.simulate import RunSpec, run

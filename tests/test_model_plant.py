@@ -1,4 +1,4 @@
-"""The hydraulic layer on any model (mjflex.model_plant, mjflex.model_sim, simulate --model)."""
+"""The hydraulic layer on any model (mjflex.plants.model_plant, mjflex.model_sim, simulate --model)."""
 
 import json
 import math
@@ -7,14 +7,14 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjflex import engine
+from mjflex.plants import engine
 from mjflex.cli import main
 from mjflex.hydraulics import CylinderGeometry
 from mjflex.hydraulics.stepper import P1, P2
 from mjflex.knuckle import MODEL_PATH
 from mjflex.mjcf import tune_chain
-from mjflex.model_plant import ModelError, ModelPlant, declared_cylinders, load_mjcf
-from mjflex.mujoco_plant import MujocoPlant, mujoco_warnings
+from mjflex.plants.model_plant import ModelError, ModelPlant, declared_cylinders, load_mjcf
+from mjflex.plants.mujoco_plant import MujocoPlant, mujoco_warnings
 from mjflex.params import Params
 
 KNUCKLE = str(MODEL_PATH)

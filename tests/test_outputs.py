@@ -10,7 +10,7 @@ import pytest
 
 from mjflex.controllers import OpenLoopStep
 from mjflex.metrics import compute_metrics
-from mjflex.plant import MujocoPlant
+from mjflex.plants import MujocoPlant
 from mjflex.presets import preset_params
 from mjflex.rollout import READINGS, SIGNALS, rollout
 from mjflex.simulate import RunSpec, run, write_csv

@@ -12,7 +12,7 @@ from mjflex.analytic import AnalyticArm
 from mjflex.controllers import OpenLoopStep
 from mjflex.hydraulics import cylinder_length_derivatives
 from mjflex.params import Params
-from mjflex.plant import AnalyticPlant, MujocoPlant, SimulationError, StrokeError
+from mjflex.plants import AnalyticPlant, MujocoPlant, SimulationError, StrokeError
 from mjflex.rollout import rollout
 
 TH0, THF = math.radians(30), math.radians(60)

@@ -1,8 +1,8 @@
-"""The compiled tick loop (mjflex.tick_loop) against the rollout's Python ticks, bit for bit.
+"""The compiled tick loop (mjflex.plants.tick_loop) against the rollout's Python ticks, bit for bit.
 
 An ``on_tick`` callback makes the rollout decide every tick in Python (the reference: the same
 compiled plant stepper, the controller called from Python); without one, the ticks between
-moves and events run in :func:`mjflex.tick_loop.run_ticks`. Every recorded series, the boom
+moves and events run in :func:`mjflex.plants.tick_loop.run_ticks`. Every recorded series, the boom
 frames, the cavitation and end-stop times, and the failure must be equal: the loop is the same
 arithmetic, so round-off is no excuse for a difference.
 """
@@ -14,11 +14,11 @@ import math
 import numpy as np
 import pytest
 
-from mjflex.engine import available
+from mjflex.plants.engine import available
 from mjflex.params import Params
 from mjflex.presets import preset_params
 from mjflex.rollout import rollout_many
-from mjflex.sensors import SensorModel
+from mjflex.plants.sensors import SensorModel
 from mjflex.simulate import RunSpec, _task, run
 from mjflex.timeline import Move, PayloadChange, Timeline, TipForce
 

@@ -14,7 +14,7 @@ import sys
 import time
 
 from mjflex.params import ParamError, Params, parse_assignments
-from mjflex.plant import MujocoPlant
+from mjflex.plants import MujocoPlant
 from mjflex.recording import has_display
 from mjflex.rollout import rollout
 from mjflex.simulate import CONTROLLERS, RunSpec, make_controller

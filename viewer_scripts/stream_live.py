@@ -16,7 +16,7 @@ import sys
 import rerun as rr
 
 from mjflex.params import ParamError, Params, parse_assignments
-from mjflex.plant import make_plant
+from mjflex.plants import make_plant
 from mjflex.recording import blueprint, has_display
 from mjflex.rollout import rollout
 from mjflex.simulate import CONTROLLERS, PLANTS, RunSpec, make_controller

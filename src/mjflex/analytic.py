@@ -292,7 +292,7 @@ def make_rk4_step(rhs):
     as a tuple of x's length): returns ``step(args, x, h, y)``, which advances ``x`` in place over
     ``h`` with ``y`` (x's shape) as scratch.
 
-    The one RK4 of the package: the analytic plant (:mod:`mjflex.analytic_plant`) and the
+    The one RK4 of the package: the analytic plant (:mod:`mjflex.plants.analytic_plant`) and the
     controller's observer (:mod:`mjflex.controllers.estimation`) both step with one made here. A
     factory rather than a function taking ``rhs``: numba then resolves ``rhs`` when it compiles
     ``step``, and the callers stay in the disk cache (a compiled function passed as an argument

@@ -71,15 +71,15 @@ class _Warnings:
 
     @staticmethod
     def _mujoco() -> list[str]:
-        if "mjflex.mujoco_plant" not in sys.modules:
+        if "mjflex.plants.mujoco_plant" not in sys.modules:
             return []
-        return sys.modules["mjflex.mujoco_plant"].mujoco_warnings()
+        return sys.modules["mjflex.plants.mujoco_plant"].mujoco_warnings()
 
     @staticmethod
     def install_mujoco_sink() -> None:
-        """Send MuJoCo's warnings to :func:`mjflex.mujoco_plant.mujoco_warnings` before any
+        """Send MuJoCo's warnings to :func:`mjflex.plants.mujoco_plant.mujoco_warnings` before any
         model is compiled (instead of stderr and MUJOCO_LOG.TXT in the current folder)."""
-        from mjflex.mujoco_plant import _capture_mujoco_warnings
+        from mjflex.plants.mujoco_plant import _capture_mujoco_warnings
 
         _capture_mujoco_warnings()
 

@@ -1,7 +1,7 @@
 """One run on any declared model: ``mjflex simulate --model PATH --controller open-loop``.
 
 The open-loop valve step of the single boom (Fig. 4: the valve opened at t = 0, closed when θ
-reaches θ_final) on a :class:`~mjflex.model_plant.ModelPlant`: the **first** cylinder (in
+reaches θ_final) on a :class:`~mjflex.plants.model_plant.ModelPlant`: the **first** cylinder (in
 declaration order) opens toward the target of the **root joint**; every other cylinder holds its
 rest (its leakage-balanced holding spool, so it keeps its joint where the reset put it, up to the
 oil's compliance). The default opening is the single boom's rule (:func:`step_spool`, the target
@@ -26,7 +26,7 @@ import mujoco
 from mjflex.controllers.base import Setup
 from mjflex.interface import Observation
 from mjflex.metrics import compute_metrics
-from mjflex.model_plant import ModelPlant
+from mjflex.plants.model_plant import ModelPlant
 from mjflex.params import Params
 from mjflex.rollout import RolloutTask, rollout_many
 from mjflex.simulate import RunResult, RunSpec, record
@@ -149,7 +149,7 @@ def run_model(source: str | Path, params: Params | None = None, *, theta0: float
     """The open-loop valve step on the model at ``source`` (``theta0`` None: the root joint
     where the model's first keyframe puts it), on ``params`` (built on ``preset``: reported,
     and on ``realistic`` the run also reports ``min_move_time_s``, as ``simulate`` does).
-    Raises ValueError (a :class:`~mjflex.model_plant.ModelError` for the model) naming what is
+    Raises ValueError (a :class:`~mjflex.plants.model_plant.ModelError` for the model) naming what is
     wrong."""
     plant = ModelPlant(source, params, compiled)
     if not (duration > 0.0 and math.isfinite(duration)):

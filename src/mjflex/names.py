@@ -1,7 +1,7 @@
 """The MJCF names the plants, tests and tools rely on (DESIGN, "Plant and actuator layer").
 
 The generator (:mod:`mjflex.mjcf`) writes them and the plants resolve them once
-(:class:`mjflex.mujoco_plant.ChainIndex`); nothing else spells them.
+(:class:`mjflex.plants.mujoco_plant.ChainIndex`); nothing else spells them.
 """
 
 from __future__ import annotations

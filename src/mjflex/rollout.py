@@ -2,10 +2,10 @@
 
 :func:`rollout` runs one closed loop; :func:`rollout_many` runs several. A run on a compiled
 MuJoCo plant whose controller has a compiled law runs the ticks between moves and events in the
-compiled tick loop (:mod:`mjflex.tick_loop`, no GIL), and several such runs go on threads, one per
+compiled tick loop (:mod:`mjflex.plants.tick_loop`, no GIL), and several such runs go on threads, one per
 numba thread (:func:`run_on_threads`). Other runs go in lockstep, one control tick at a time: each
 controller decides in turn (Python), then every plant's physics steps of the tick run at once on
-all cores (:func:`mjflex.engine.step_batch`). The Python tick (:meth:`_Run.decide`, the plant's
+all cores (:func:`mjflex.plants.engine.step_batch`). The Python tick (:meth:`_Run.decide`, the plant's
 steps, :meth:`_Run.finish`) is the reference every path equals bit for bit
 (tests/test_tick_loop.py).
 """
@@ -27,7 +27,7 @@ import numpy as np
 from mjflex._interrupt import check as check_interrupt
 from mjflex.controllers.base import Controller, Setup
 from mjflex.interface import Observation, Plant, SimulationError, StrokeError
-from mjflex.sensors import SensorModel
+from mjflex.plants.sensors import SensorModel
 from mjflex.timeline import PayloadChange, Timeline, TipForce, single_move
 
 __all__ = ["Trajectory", "RolloutTask", "rollout", "rollout_many", "SIGNALS", "READINGS",
@@ -182,7 +182,7 @@ class _Run:
             self.law, self.views = law, views()
             self.python_ticks = sorted({*self.moves, *(k for k in self.actions
                                                       if k < self.n_ticks), self.n_ticks})
-            from mjflex.tick_loop import DIAGNOSTICS_WIDTH
+            from mjflex.plants.tick_loop import DIAGNOSTICS_WIDTH
 
             self.diag_block = np.full((self.n_ticks + 1, DIAGNOSTICS_WIDTH), np.nan)
         self.failure: str | None = None
@@ -229,7 +229,7 @@ class _Run:
 
     def advance(self, raise_on_failure: bool) -> None:
         """One Python tick (:meth:`decide`, the plant's steps, :meth:`finish`), or a chunk of
-        ticks in the compiled loop (:func:`mjflex.tick_loop.run_ticks`) up to the next tick
+        ticks in the compiled loop (:func:`mjflex.plants.tick_loop.run_ticks`) up to the next tick
         Python must decide."""
         k, plant = self.k, self.task.plant
         end = (self.python_ticks[bisect.bisect_left(self.python_ticks, k)] if self.compiled
@@ -242,7 +242,7 @@ class _Run:
                 self.finish(stepper.steps(plant.params.sim.steps_per_tick, stepper.spool),
                             raise_on_failure)
             return
-        from mjflex.tick_loop import CHUNK_TICKS, law_arguments, run_ticks
+        from mjflex.plants.tick_loop import CHUNK_TICKS, law_arguments, run_ticks
 
         end = min(end, k + CHUNK_TICKS)
         law, sensors = self.law(), self.sensors
@@ -309,7 +309,7 @@ class _Run:
 
 
 def _compilable(task: RolloutTask, on_tick: Any) -> bool:
-    """Whether the run of ``task`` can take the compiled tick loop (:mod:`mjflex.tick_loop`):
+    """Whether the run of ``task`` can take the compiled tick loop (:mod:`mjflex.plants.tick_loop`):
     a compiled MuJoCo plant, a controller with a compiled law, no per-tick callback."""
     return (on_tick is None and hasattr(task.controller, "compiled_law")
             and hasattr(task.plant, "loop_views") and bool(getattr(task.plant, "compiled", False)))
@@ -359,7 +359,7 @@ def rollout_many(tasks: Sequence[RolloutTask], *, raise_on_failure: bool = False
     """Run the closed loops of ``tasks``; trajectories in input order.
 
     Each control tick (``control_rate``), every live controller is called with what its
-    sensors read (:class:`~mjflex.sensors.SensorModel`), then the plants step the tick with
+    sensors read (:class:`~mjflex.plants.sensors.SensorModel`), then the plants step the tick with
     their spools held (zero-order hold): compiled runs on threads (one per numba thread),
     the others in lockstep, the compiled MuJoCo plants' physics together on all cores. The
     trajectories record the true state. A run that diverges or leaves the cylinder stroke stops
@@ -372,7 +372,7 @@ def rollout_many(tasks: Sequence[RolloutTask], *, raise_on_failure: bool = False
     view): times ``t`` (F,), centre line ``boom`` (F, K, 3), cylinder ``pin`` (F, 3), ``base``.
     ``stop``: when set (by another thread), the runs are abandoned (:class:`RunCancelled`).
     """
-    from mjflex.engine import step_batch  # the MuJoCo side, only when a loop runs
+    from mjflex.plants.engine import step_batch  # the MuJoCo side, only when a loop runs
 
     if len({id(t.plant) for t in tasks}) != len(tasks):
         raise ValueError("rollout_many needs a distinct plant for every task")

@@ -25,7 +25,7 @@ from mjflex.controllers.surface import check_poles
 from mjflex.hydraulics import CylinderGeometry
 from mjflex.metrics import compute_metrics
 from mjflex.params import Params
-from mjflex.plant import check_in_stroke, make_plant
+from mjflex.plants import check_in_stroke, make_plant
 from mjflex.rollout import SIGNALS, RolloutTask, Trajectory, rollout_many
 from mjflex.timeline import Timeline, TipForce, single_move
 
@@ -173,9 +173,9 @@ def run(spec: RunSpec, on_tick: Any = None, *, stop: Any = None) -> RunResult:
 
 
 def _threaded(spec: RunSpec) -> bool:
-    """Whether ``spec`` runs in the compiled tick loop (:mod:`mjflex.tick_loop`): the MuJoCo
+    """Whether ``spec`` runs in the compiled tick loop (:mod:`mjflex.plants.tick_loop`): the MuJoCo
     plant on the compiled engine, a controller with a compiled law."""
-    from mjflex.engine import available
+    from mjflex.plants.engine import available
 
     try:
         controller = make_controller(spec)

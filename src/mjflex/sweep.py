@@ -2,7 +2,7 @@
 process, a local process pool or a Dask cluster, results in input order.
 
 The default engine (``local``) runs the points on threads in this process: the compiled tick loop
-(:mod:`mjflex.tick_loop`) releases the GIL and no plant shares state with another, so one process
+(:mod:`mjflex.plants.tick_loop`) releases the GIL and no plant shares state with another, so one process
 uses every core without paying each worker's imports (points whose controller has no compiled law
 run in lockstep batches instead, their physics on all cores). Without the compiled engine it
 falls back to a process pool (``process``, also the choice for points that spend most of their
@@ -203,7 +203,7 @@ def run_many(specs: Iterable[RunSpec], workers: int = 1,
             if on_result:
                 on_result(i, results[i])
         return results
-    from mjflex.engine import available
+    from mjflex.plants.engine import available
 
     in_process = engine == "local" and available()
     if in_process and fn in (run_one_record, run_guarded):
@@ -233,9 +233,9 @@ def run_many(specs: Iterable[RunSpec], workers: int = 1,
 
 def _worker_setup() -> None:
     """A pool process: Ctrl-C is the parent's to handle; MuJoCo's warnings go to the sink of
-    :func:`mjflex.mujoco_plant.mujoco_warnings`, not to stderr and MUJOCO_LOG.TXT."""
+    :func:`mjflex.plants.mujoco_plant.mujoco_warnings`, not to stderr and MUJOCO_LOG.TXT."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    from mjflex.mujoco_plant import _capture_mujoco_warnings
+    from mjflex.plants.mujoco_plant import _capture_mujoco_warnings
 
     _capture_mujoco_warnings()
 
@@ -245,7 +245,7 @@ def _captured(fn: Callable[[RunSpec], Any], spec: RunSpec) -> Any:
     captured: a record gets them as ``warnings`` (when there are any), none reaches stderr."""
     import warnings
 
-    from mjflex.mujoco_plant import mujoco_warnings
+    from mjflex.plants.mujoco_plant import mujoco_warnings
 
     before = len(mujoco_warnings())
     with warnings.catch_warnings(record=True) as caught:

@@ -28,7 +28,7 @@ LAW_CRANE = 2  # mjflex.controllers.crane.crane_tick
 
 
 class LawPack(NamedTuple):
-    """A controller's law as the compiled tick loop (:mod:`mjflex.tick_loop`) runs it: which law
+    """A controller's law as the compiled tick loop (:mod:`mjflex.plants.tick_loop`) runs it: which law
     (``kind``), its records and its live memory. The arrays are the controller's own (the loop
     updates them in place), so the Python call and the compiled loop can take turns tick by
     tick. What a law does not use is ``None`` (the loop passes placeholders of the same types:

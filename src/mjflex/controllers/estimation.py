@@ -148,7 +148,7 @@ class ModalObserver:
     (RK4, two substeps per tick), correct with the steady-state Kalman gain on (θ, w).
 
     Its state lives in arrays (``x``, ``mem``: :data:`OBSERVER_MEM`, ``gain``) that the Python
-    call and the compiled tick loop (:mod:`mjflex.tick_loop`) update in place alike."""
+    call and the compiled tick loop (:mod:`mjflex.plants.tick_loop`) update in place alike."""
 
     def __init__(self, arm: ArmModel, design: ObserverDesign, x0: np.ndarray) -> None:
         self.arm = arm

@@ -5,7 +5,7 @@ Observation (a ``Box`` of ``config.dtype``, default float64, SI units)::
     [θ, w, P1, P2, θ_target]     rad, m, Pa, Pa, rad
 
 θ, the tip deflection w and the chamber pressures are what the crane's sensors read
-(:class:`~mjflex.sensors.SensorModel`: the preset's noise and quantisation; none on ``paper``),
+(:class:`~mjflex.plants.sensors.SensorModel`: the preset's noise and quantisation; none on ``paper``),
 θ_target is the target in force at this tick (a scenario's moves change it). Bounds: θ and
 θ_target in [0, π] rad (the stroke, 15°-90° by default, with its end stops lies well inside),
 w in ±boom length, P1 and P2 in ±1e10 Pa (far beyond any pressure of a run that does not
@@ -65,10 +65,10 @@ from mjflex.gym._gl import RenderError, make_renderer
 from mjflex.hydraulics.stepper import STOP_TIME
 from mjflex.interface import Observation, SimulationError, StrokeError, check_in_stroke
 from mjflex.params import ParamError, Params
-from mjflex.plant import make_plant
+from mjflex.plants import make_plant
 from mjflex.presets import preset_params
 from mjflex.rollout import SIGNALS, Trajectory, _schedule
-from mjflex.sensors import SensorModel
+from mjflex.plants.sensors import SensorModel
 from mjflex.table1 import BETA_RANGE, PAYLOAD_RANGE
 from mjflex.timeline import Move, Scenario, ScenarioError, Timeline, load_scenario, single_move
 
@@ -97,7 +97,7 @@ class FlexBoomConfig:
     their ticks, events the plant), ``randomize`` (payload and β_e uniform over Table 1's ranges,
     :mod:`mjflex.table1`, drawn from the env's RNG each reset). Reward weights (module
     docstring): ``w_theta`` [1/rad²], ``w_vibration`` [s²/m²], ``w_effort`` [-]. ``dtype`` of
-    both spaces, ``compiled`` (the plant's engine, :class:`~mjflex.mujoco_plant.MujocoPlant`),
+    both spaces, ``compiled`` (the plant's engine, :class:`~mjflex.plants.mujoco_plant.MujocoPlant`),
     ``render_size`` (height, width) [px]."""
 
     preset: str | None = None
@@ -445,7 +445,7 @@ class FlexBoomEnv(gymnasium.Env):
         """The env's state for ``pickle`` and ``copy.deepcopy``: its own attributes, and in place
         of the plant (MjModel, MjData and a compiled stepper holding views and addresses into
         them) what rebuilds it: its parameters, its state vector
-        (:meth:`~mjflex.mujoco_plant.MujocoPlant.get_state`), MuJoCo's integration state
+        (:meth:`~mjflex.plants.mujoco_plant.MujocoPlant.get_state`), MuJoCo's integration state
         (``mj_getState`` of ``mjSTATE_INTEGRATION``: warm start, ctrl, applied forces), the
         payload, the hold spool and the command held. The renderer and the cache of other
         episodes' plants are not kept."""

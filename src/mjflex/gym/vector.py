@@ -2,7 +2,7 @@
 
 ``FlexBoomVectorEnv(num_envs, config, **fields).step(actions)`` does what ``num_envs``
 :class:`~mjflex.gym.FlexBoomEnv` steps would, with ONE compiled call per tick
-(:class:`mjflex.tick_loop.ObservedBatch`: compiled plants, one parallel region, no GIL) that
+(:class:`mjflex.plants.tick_loop.ObservedBatch`: compiled plants, one parallel region, no GIL) that
 steps every crane's physics and computes its observation, check, time and tick cost. A plain
 tick (no event, no move, no end stop, not the last tick, no log, no sensor noise) is booked here
 on arrays for all such cranes at once (the *lane*, :class:`_Lane`); any other tick the sub-env
@@ -209,7 +209,7 @@ class FlexBoomVectorEnv(VectorEnv):
     def __getstate__(self) -> dict[str, Any]:
         """The state for ``pickle`` and ``copy.deepcopy``: the sub-envs (each pickles as
         :meth:`FlexBoomEnv.__getstate__ <mjflex.gym.FlexBoomEnv.__getstate__>` says), the lane
-        and the batch's own arrays; the compiled :class:`~mjflex.tick_loop.ObservedBatch`
+        and the batch's own arrays; the compiled :class:`~mjflex.plants.tick_loop.ObservedBatch`
         (addresses into the plants) is left out and made again by the next step."""
         state = self.__dict__.copy()
         state["_batch"] = None
@@ -264,13 +264,13 @@ class FlexBoomVectorEnv(VectorEnv):
 
     def _batched_tick(self, live: list[int], python: set[int], actions: np.ndarray,
                       times: np.ndarray) -> list:
-        """One tick of the sub-envs ``live`` in one :class:`~mjflex.tick_loop.ObservedBatch`
+        """One tick of the sub-envs ``live`` in one :class:`~mjflex.plants.tick_loop.ObservedBatch`
         region. The sub-envs in ``python`` have begun their tick themselves and end it
         themselves (``FlexBoomEnv._end``); the others (the lane) are plain ticks, booked here
         on arrays with the same arithmetic (the region's cost and check), unless the check
         fails or a stop is touched: then they end it themselves too. Returns the ``_end``
         results as (index, result)."""
-        from mjflex.tick_loop import ObservedBatch as OB
+        from mjflex.plants.tick_loop import ObservedBatch as OB
 
         envs, lane = self.envs, self._lane
         plants = [envs[i].plant for i in live]

@@ -19,7 +19,7 @@ N/m a piston pushed with 12 MN (the paper's 600 MPa on A_bore = 0.02 m²) stops 
 
 On the MuJoCo plants the stop's spring is a limit constraint on the cylinder's tendon (or slide
 joint), solved implicitly by MuJoCo's constraint solver (:func:`stop_spring` gives its
-``solref`` and ``solimp``; :mod:`mjflex.stop_constraints` sets it): no explicit stiffness limits
+``solref`` and ``solimp``; :mod:`mjflex.plants.stops` sets it): no explicit stiffness limits
 the timestep, and the light body that carries the pin (6.6 kg on the chain) takes the stop as
 stably as the boom. In MuJoCo's soft-constraint model (Todorov 2014; MuJoCo documentation,
 "Computation: soft constraints"), a limit's force at rest is f = D a_ref with D = d/((1 − d) A),
@@ -31,7 +31,7 @@ the constraint's (B = 0): MuJoCo takes a_ref at the step's start, and dt B beyon
 actuator as the velocity slope −c(δ) the ``implicitfast`` integrator takes implicitly
 (:func:`end_stop_slope`, :func:`mjflex.hydraulics.stepper.rod_damping`), as the seal friction's.
 The stop's energy is booked from MuJoCo's limit-force sensor (``tendonlimitfrc``) and the
-damper's slope (:func:`mjflex.engine.book_stops`). The analytic plant (one rigid-ish mode,
+damper's slope (:func:`mjflex.plants.engine.book_stops`). The analytic plant (one rigid-ish mode,
 m_eff >= 1.6e4 kg at the cylinder) integrates the same law explicitly (:func:`end_stop_force`).
 Both cap c(δ) at :data:`EXPLICIT_DAMPING_CAP` x c_s, for RK4's stability (beyond the travel the
 stop is heavily overdamped either way: ζ ≈ 1.8 there at the cap).

@@ -1,6 +1,6 @@
 """One physics step of a hydraulic cylinder: the one chamber stepper every path calls.
 
-The MuJoCo plant's plain-Python loop, its compiled tick loop (:mod:`mjflex.engine`) and the tests
+The MuJoCo plant's plain-Python loop, its compiled tick loop (:mod:`mjflex.plants.engine`) and the tests
 all step a cylinder through :func:`cylinder_step`, so the physics has one home. A cylinder is
 described by one record of :data:`CYLINDER_DTYPE` (a named, structured numpy record: compiled code
 reads it by field name, no positional packs) and its state by a float64 vector indexed by
@@ -21,7 +21,7 @@ One step over dt, given the mechanics' current actuator length y and rate ẏ::
 The paper preset (ideal valve, no overlap, no relief, ideal supply, no friction) reduces each line
 to the first stage's model exactly (the added terms are exact zeros), and the stops act only
 beyond the stroke. Called after the mechanics stepped (semi-implicit pair, see
-:mod:`mjflex.mujoco_plant`).
+:mod:`mjflex.plants.mujoco_plant`).
 """
 
 from __future__ import annotations
@@ -69,7 +69,7 @@ CYLINDER_DTYPE = np.dtype([
     ("friction_smoothing", "f8"),                       # m/s
     ("end_stop_stiffness", "f8"), ("end_stop_damping", "f8"),  # N/m (0 = off), N·s/m
     ("stop_constraint", "f8"),                          # 1: the stops are MuJoCo limit
-    # constraints (mjflex.stop_constraints, the MuJoCo plants), not part of rod_force
+    # constraints (mjflex.plants.stops, the MuJoCo plants), not part of rod_force
     ("stop_sensor", "f8"),                              # sensordata address of the stop's
     # limit force, -1: none
     ("counterbalance", "f8"),                           # 1 = bore-side counterbalance valve
@@ -192,7 +192,7 @@ def rod_force(c, p1: float, p2: float, y: float, y_dot: float) -> float:
 def rod_damping(c, y: float, y_dot: float) -> float:
     """D = −min(∂F/∂ẏ, 0) >= 0 [N·s/m] of :func:`rod_force`: the friction's and the end stop's
     velocity slope. On the MuJoCo chain the pin sits on a body of a few kg, so these slopes
-    (up to F_s/v_ε ≈ 4e7 N·s/m) are integrated implicitly (:mod:`mjflex.engine`): explicit
+    (up to F_s/v_ε ≈ 4e7 N·s/m) are integrated implicitly (:mod:`mjflex.plants.engine`): explicit
     steps of them are unstable at any usable timestep."""
     slope = stribeck_friction_slope(y_dot, c["friction_coulomb"], c["friction_static"],
                                     c["stribeck_velocity"], c["friction_viscous"],

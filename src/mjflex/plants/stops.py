@@ -6,7 +6,7 @@ slide joint) becomes ``limited`` with ``range`` = the stroke, its ``solref``/``s
 :func:`~mjflex.hydraulics.end_stop.stop_spring` (the stop's stiffness, scaled by the
 constraint's inverse inertia), and a limit-force sensor (``tendonlimitfrc`` /
 ``jointlimitfrc``, named ``<transmission>/end_stop``) reports the stop's force, from which the
-engine books the stop's energy (:func:`mjflex.engine.book_stops`). MuJoCo's constraint solver
+engine books the stop's energy (:func:`mjflex.plants.engine.book_stops`). MuJoCo's constraint solver
 then holds the piston at the stroke end implicitly, whatever the force (the paper's 600 MPa
 included: 1.8 mm in).
 

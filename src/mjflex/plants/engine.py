@@ -11,7 +11,7 @@ Every physics step, for each cylinder i (actuator ``act[i]``, velocity v = ẏ n
                                                          damper D, at the step's mean rate v̄
 
 The end stops' stiffness is a MuJoCo limit constraint on each cylinder's transmission
-(:mod:`mjflex.stop_constraints`), solved with the step; their damper is in F_i, D_i
+(:mod:`mjflex.plants.stops`), solved with the step; their damper is in F_i, D_i
 (:func:`~mjflex.hydraulics.stepper.rod_force`).
 
 The actuator is affine (force = ctrl + biasprm[2]·ẏ): MuJoCo applies exactly F_i, and its

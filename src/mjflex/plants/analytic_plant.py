@@ -117,7 +117,7 @@ def rk4_steps(arm, cyl, phi_pin: float, x: np.ndarray, hyd: np.ndarray, command:
 
 
 class _RK4Stepper:
-    """:func:`rk4_steps` behind the stepper interface of :mod:`mjflex.engine`."""
+    """:func:`rk4_steps` behind the stepper interface of :mod:`mjflex.plants.engine`."""
 
     compiled = False  # stepped one by one, not in a batch
 

@@ -34,10 +34,10 @@ from mjflex.controllers.backstepping import HYBRID_DTYPE, hybrid_tick
 from mjflex.controllers.base import LAW_CRANE, LAW_HYBRID, LawPack
 from mjflex.controllers.crane import CRANE_DTYPE, crane_tick
 from mjflex.controllers.open_loop import open_loop_tick
-from mjflex.engine import run_steps
+from mjflex.plants.engine import run_steps
 from mjflex.hydraulics.stepper import CYLINDER_DTYPE, STOP_TIME
-from mjflex.mujoco_plant import observe_chain
-from mjflex.sensors import read_sensors
+from mjflex.plants.mujoco_plant import observe_chain
+from mjflex.plants.sensors import read_sensors
 
 __all__ = ["CHUNK_TICKS", "law_tick", "run_ticks", "law_arguments", "step_observe_batch",
            "ObservedBatch", "within_bounds", "time_after"]
@@ -53,7 +53,7 @@ DIAGNOSTICS_WIDTH = 5  # values a law reports per tick at most
 def within_bounds(values, warnings, max_hinge, max_speed, y_lo, y_hi):
     """Whether the plant's own check after a tick (``MujocoPlant._check``:
     :func:`~mjflex.interface.check_run` and the divergence bounds) passes on
-    :func:`~mjflex.mujoco_plant.observe_chain`'s ``values``, with ``warnings`` MuJoCo warnings
+    :func:`~mjflex.plants.mujoco_plant.observe_chain`'s ``values``, with ``warnings`` MuJoCo warnings
     counted and the piston allowed in [``y_lo``, ``y_hi``] (the stroke, or its overtravel with
     end stops): the same comparisons, so the compiled loops can tell which ticks need it."""
     total = 0.0
@@ -100,7 +100,7 @@ def run_ticks(step1, step2, model, data, cyl, state, spool, length, velocity, ct
               rows, read, ys, timed, diag, frame_t, frame_boom, frame_pin, frame_base, every,
               frame, t, target, payload, k0, k1):
     """Ticks ``k0`` .. ``k1`` − 1 (module docstring); the arguments are the plant's
-    (:meth:`~mjflex.mujoco_plant.MujocoPlant.loop_views`), the law's (:func:`law_arguments`),
+    (:meth:`~mjflex.plants.mujoco_plant.MujocoPlant.loop_views`), the law's (:func:`law_arguments`),
     the sensors' (σ, steps, the chunk's noise block) and the rollout's arrays (``rows``: the
     true state of :data:`~mjflex.rollout.SIGNALS`, ``read``: :data:`~mjflex.rollout.READINGS`,
     the command and what the sensors read), then the frame
@@ -181,8 +181,8 @@ if HAVE_NUMBA:
                            t0, target, prev_tip, rate, u, weights, clamped, out):
         """One control tick of many MuJoCo plants in one parallel region (``prange``, no GIL).
         Plant ``b`` holds the spool ``commands[b]`` [m] over ``n_steps[b]`` physics steps
-        (:func:`~mjflex.engine.run_steps`; clamped steps into ``clamped[b]``); then ``out[b]``
-        gets :func:`~mjflex.mujoco_plant.observe_chain`'s 13 values, and in the columns of
+        (:func:`~mjflex.plants.engine.run_steps`; clamped steps into ``clamped[b]``); then ``out[b]``
+        gets :func:`~mjflex.plants.mujoco_plant.observe_chain`'s 13 values, and in the columns of
         :class:`ObservedBatch`: ``CHECKED`` 1.0 where the plant's divergence and stroke check
         will pass (else 0.0: the plant's own check decides), ``STOP`` the time its cylinders
         spent on an end stop [s], ``TIME`` the plant time after the tick (``t0[b]`` plus the

@@ -1,6 +1,6 @@
 """The MuJoCo plant: the N-link chain driven by the hydraulic cylinder.
 
-One physics step (semi-implicit Euler, dt = ``timestep``; the loop of :mod:`mjflex.engine`)::
+One physics step (semi-implicit Euler, dt = ``timestep``; the loop of :mod:`mjflex.plants.engine`)::
 
     kinematics at (q_n, v_n) are current: y_n = actuator length, ẏ_n = actuator velocity
     (P1, P2) += dt · (Ṗ1, Ṗ2)(P, x_v, y_n, ẏ_n)       chamber model (Eqs. 14-18), then the clamp
@@ -30,7 +30,7 @@ import numpy as np
 from mjflex import names
 from mjflex._jit import jit
 from mjflex.beam import mode_shape
-from mjflex.engine import make_stepper
+from mjflex.plants.engine import make_stepper
 from mjflex.hydraulics import CylinderGeometry, HydraulicCylinder, cylinder_force, joint_torque
 from mjflex.hydraulics.stepper import (
     CYLINDER_DTYPE,
@@ -53,7 +53,7 @@ from mjflex.interface import (
 )
 from mjflex.mjcf import chain_layout, tune_chain
 from mjflex.params import Params
-from mjflex.stop_constraints import StopSpec, compile_with_stops, configure_stops
+from mjflex.plants.stops import StopSpec, compile_with_stops, configure_stops
 
 __all__ = ["MujocoPlant", "ChainIndex", "chain_deflection", "mujoco_warnings"]
 
@@ -172,8 +172,8 @@ def observe_chain(qpos, qvel, theta_q, theta_v, flex_q, flex_v, seg, proj, w, wd
 class MujocoPlant(HydraulicBook, SteppedPlant):
     """The N-link MuJoCo chain driven by the hydraulic cylinder model.
 
-    ``compiled`` picks the stepper of :mod:`mjflex.engine` once: ``False`` is the plain-Python
-    reference, ``True`` the compiled loop (an :class:`~mjflex.engine.EngineError` where it
+    ``compiled`` picks the stepper of :mod:`mjflex.plants.engine` once: ``False`` is the plain-Python
+    reference, ``True`` the compiled loop (an :class:`~mjflex.plants.engine.EngineError` where it
     cannot run), ``None`` the compiled one where available. Both give the same trajectory to
     round-off (tested); neither touches anything global, so plants of different parameters
     coexist in one process and step on threads at once.
@@ -186,7 +186,7 @@ class MujocoPlant(HydraulicBook, SteppedPlant):
         self.geometry = CylinderGeometry.from_params(params.boom, params.hydraulics)
         h = params.hydraulics
         self.tuning = tune_chain(params)
-        # the end stops: a limit constraint on the cylinder's tendon (mjflex.stop_constraints)
+        # the end stops: a limit constraint on the cylinder's tendon (mjflex.plants.stops)
         stops = [StopSpec(names.CYLINDER, "tendon", names.CYLINDER, self.geometry.y_min,
                           self.geometry.y_max, h.end_stop_stiffness, h.end_stop_damping)]
         _capture_mujoco_warnings()
@@ -269,7 +269,7 @@ class MujocoPlant(HydraulicBook, SteppedPlant):
 
     def _apply_force(self) -> None:
         """Hand the mechanics the cylinder's force for the state now, as the stepper does
-        (:mod:`mjflex.engine`: ctrl = F + D ẏ, biasprm[2] = −D), with the actuator length and
+        (:mod:`mjflex.plants.engine`: ctrl = F + D ẏ, biasprm[2] = −D), with the actuator length and
         rate current in MjData."""
         d, a, c = self.data, self.index.actuator, self.cylinders[0]
         p1, p2 = self.pressures
@@ -361,9 +361,9 @@ class MujocoPlant(HydraulicBook, SteppedPlant):
         check_run(obs, self.geometry, diverged, note, self._end_stops)
 
     def loop_views(self) -> tuple:
-        """What the compiled tick loop (:func:`mjflex.tick_loop.run_ticks`) reads and writes of
+        """What the compiled tick loop (:func:`mjflex.plants.tick_loop.run_ticks`) reads and writes of
         this plant after a reset, in its argument order: the engine's step arguments
-        (:class:`~mjflex.engine.CompiledStepper`), :func:`observe_chain`'s, the divergence
+        (:class:`~mjflex.plants.engine.CompiledStepper`), :func:`observe_chain`'s, the divergence
         and stroke bounds of :meth:`_check` (the loop stops at a tick that might fail them, and
         :meth:`finish_tick` decides), and the frame sources of :meth:`boom_geometry`."""
         st = self.stepper
@@ -402,7 +402,7 @@ class MujocoPlant(HydraulicBook, SteppedPlant):
 
     def finish_observed(self, clamped: int, values: np.ndarray) -> Observation:
         """:meth:`finish_tick` for a tick whose :func:`observe_chain` values were computed
-        with its physics (:func:`mjflex.tick_loop.step_observe_batch`)."""
+        with its physics (:func:`mjflex.plants.tick_loop.step_observe_batch`)."""
         self._cav += clamped
         obs = self._observation(values.tolist())
         self._check(obs)

@@ -18,11 +18,11 @@ A cylinder is a ``general`` actuator whose name starts with ``cyl_``, e.g. ``cyl
 - **actuator**: ``gaintype`` fixed with ``gainprm="1"``, ``biastype="affine"`` with
   ``biasprm[0:2]`` = 0, no activation dynamics, no ``ctrlrange``/``forcerange``: the layer
   writes the force into ``ctrl`` and minus its velocity slope into ``biasprm[2]`` every physics
-  step (:mod:`mjflex.engine`).
+  step (:mod:`mjflex.plants.engine`).
 - **stroke**: the tendon's or the slide joint's ``range`` (y_min, y_max), with
   ``limited="false"``: the plant makes it the end stops, a MuJoCo limit constraint with the
   stop law of :mod:`mjflex.hydraulics.end_stop` (``end_stop_stiffness``, ``end_stop_damping``;
-  :mod:`mjflex.stop_constraints`), and books their energy from a limit-force sensor it adds
+  :mod:`mjflex.plants.stops`), and books their energy from a limit-force sensor it adds
   when it compiles the model from a file (a model handed over compiled gets the stops, not the
   sensor).
 - **hydraulic parameters**: every :class:`~mjflex.params.HydraulicParams` field by its
@@ -52,7 +52,7 @@ The plant
 - ``get_state()`` / ``set_state()``: time, qpos, qvel, act, qacc_warmstart, every cylinder's
   state row (:data:`~mjflex.hydraulics.stepper.STATE_FIELDS`), the holding spools and the
   clamp count: a restored plant continues bit for bit.
-- ``stepper``: :func:`mjflex.engine.make_stepper` on all cylinders (``compiled``: ``None`` where
+- ``stepper``: :func:`mjflex.plants.engine.make_stepper` on all cylinders (``compiled``: ``None`` where
   available, ``False`` the plain-Python reference; the two are equal bit for bit).
 
 What the :class:`~mjflex.interface.Observation` holds on a general model: ``theta``,
@@ -79,7 +79,7 @@ import mujoco
 import numpy as np
 
 from mjflex._text import suggest
-from mjflex.engine import make_stepper
+from mjflex.plants.engine import make_stepper
 from mjflex.hydraulics import CylinderGeometry, cylinder_force
 from mjflex.hydraulics.stepper import (
     CYLINDER_DTYPE,
@@ -93,9 +93,9 @@ from mjflex.hydraulics.stepper import (
     rod_force,
 )
 from mjflex.interface import HydraulicBook, Observation, SimulationError, check_run
-from mjflex.mujoco_plant import _capture_mujoco_warnings, mujoco_warnings
+from mjflex.plants.mujoco_plant import _capture_mujoco_warnings, mujoco_warnings
 from mjflex.params import HydraulicParams, ParamError, Params
-from mjflex.stop_constraints import StopSpec, compile_with_stops, configure_stops
+from mjflex.plants.stops import StopSpec, compile_with_stops, configure_stops
 
 __all__ = ["ModelError", "CylinderSpec", "ModelPlant", "load_mjcf", "declared_cylinders",
            "CYLINDER_PREFIX"]
@@ -274,7 +274,7 @@ def _check_actuator(model: mujoco.MjModel, a: int, name: str) -> None:
 class ModelPlant(HydraulicBook):
     """The hydraulic layer on any MJCF whose cylinders are declared the documented way (module
     docstring): any number of cylinders, each with its own parameters, stepped together by
-    :func:`mjflex.engine.make_stepper` every physics step.
+    :func:`mjflex.plants.engine.make_stepper` every physics step.
 
     ``source``: a path or an ``MjModel`` (copied: the plant writes into its model).
     ``params``: the defaults of every cylinder parameter the model does not declare, and the
@@ -300,7 +300,7 @@ class ModelPlant(HydraulicBook):
             raise ModelError("the model has no joint")
         self.cylinder_specs = declared_cylinders(m, params.hydraulics)
         # the end stops: a limit constraint on each cylinder's transmission, with a force
-        # sensor where the model is compiled here (mjflex.stop_constraints)
+        # sensor where the model is compiled here (mjflex.plants.stops)
         stops = [StopSpec(c.name, c.transmission, c.target, c.y_min, c.y_max,
                           c.hydraulics.end_stop_stiffness, c.hydraulics.end_stop_damping)
                  for c in self.cylinder_specs]
