@@ -13,7 +13,7 @@
     <site size="0.05" rgba="0.2 0.2 0.9 1"/>
   </default>
   <custom>
-    <!-- per-cylinder hydraulic parameters (mjflex.plants.model_plant): the areas; the rest
+    <!-- per-cylinder hydraulic parameters (mjflex.plants.cylinders): the areas; the rest
          (supply, valve, oil, friction, stops) from the plant's Params -->
     <numeric name="cyl_boom/area_bore" data="0.007853981634"/>
     <numeric name="cyl_boom/area_rod" data="0.005026548246"/>

@@ -187,11 +187,11 @@ def test_observation_target_follows_the_moves_and_events_reach_the_plant():
     for _ in range(6):
         obs, *_ = env.step(np.array([0.0]))
         targets.append(obs[4])
-        masses.append(env.plant.model.body_mass[env.plant.index.payload])
+        masses.append(env.plant.model.body_mass[env.plant.payload_body])
     assert targets == [1.0] * 5 + [0.9] * 2
     assert masses == [400.0] * 3 + [123.0] * 3
     env.reset()
-    assert env.plant.model.body_mass[env.plant.index.payload] == 400.0
+    assert env.plant.model.body_mass[env.plant.payload_body] == 400.0
 
 
 def test_scenario_file():

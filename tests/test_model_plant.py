@@ -1,4 +1,5 @@
-"""The hydraulic layer on any model (mjflex.plants.model_plant, mjflex.model_sim, simulate --model)."""
+"""The hydraulic layer on any model (mjflex.plants.mujoco_plant with model=, mjflex.plants.cylinders,
+mjflex.model_sim, simulate --model)."""
 
 import json
 import math
@@ -13,7 +14,7 @@ from mjflex.hydraulics import CylinderGeometry
 from mjflex.hydraulics.stepper import P1, P2
 from mjflex.knuckle import MODEL_PATH
 from mjflex.mjcf import tune_chain
-from mjflex.plants.model_plant import ModelError, ModelPlant, declared_cylinders, load_mjcf
+from mjflex.plants.cylinders import ModelError, declared_cylinders, load_mjcf
 from mjflex.plants.mujoco_plant import MujocoPlant, mujoco_warnings
 from mjflex.params import Params
 
@@ -69,7 +70,7 @@ def test_on_the_flexarm_it_is_the_single_boom_plant(params):
     # and the engine on the declared cylinder reproduce it on an open-loop valve step (open
     # 0.7 s, closed 0.8 s) to round-off: θ 1e-12 rad, pressures 1e-12 relative, tip 1e-12 m.
     ref = MujocoPlant(params)
-    plant = ModelPlant(_flexarm_as_model(params), params)
+    plant = MujocoPlant(params, model=_flexarm_as_model(params), observation="model")
     a, b = ref.reset(math.radians(30.0)), plant.reset(math.radians(30.0))
     for k in range(1500):
         spool = 2e-5 if k < 700 else 0.0
@@ -90,7 +91,7 @@ def test_rest_is_a_static_equilibrium_by_virtual_work():
     # potential V(q) (gravity + hinge springs, MuJoCo's energy, not its forces), ∂V/∂q = Jᵀ F
     # on every joint (central differences, h = 1e-6: error ~1e-8 of the forces); and held by
     # the holding spools the knuckle boom stays put (ideal valve at the leakage-balanced null).
-    plant = ModelPlant(KNUCKLE)
+    plant = MujocoPlant(model=KNUCKLE)
     obs0 = plant.reset()
     m = plant.model
     forces = plant.cylinder_forces()
@@ -131,7 +132,7 @@ def _drive(plant, ticks, k0=0):
 def test_compiled_equals_python_bit_for_bit():
     # both cylinders moving, different spools: the compiled tick loop and the plain-Python
     # reference step the same physics (engine docstring) -> identical states
-    fast, ref = ModelPlant(KNUCKLE, compiled=True), ModelPlant(KNUCKLE, compiled=False)
+    fast, ref = MujocoPlant(compiled=True, model=KNUCKLE), MujocoPlant(compiled=False, model=KNUCKLE)
     assert fast.compiled and not ref.compiled
     fast.reset(), ref.reset()
     a, b = _drive(fast, 200), _drive(ref, 200)
@@ -144,8 +145,8 @@ def test_compiled_equals_python_bit_for_bit():
 def test_batched_with_the_single_boom_equals_one_by_one(params):
     # rollout_many's lockstep path (engine.step_batch: one plant per core) with plants of one
     # and of two cylinders side by side gives each the states it gets stepped alone
-    batch = [ModelPlant(KNUCKLE), ModelPlant(KNUCKLE), MujocoPlant(params)]
-    alone = [ModelPlant(KNUCKLE), ModelPlant(KNUCKLE)]
+    batch = [MujocoPlant(model=KNUCKLE), MujocoPlant(model=KNUCKLE), MujocoPlant(params)]
+    alone = [MujocoPlant(model=KNUCKLE), MujocoPlant(model=KNUCKLE)]
     for p in batch[:2] + alone:
         p.reset()
     batch[2].reset(math.radians(30.0))
@@ -164,7 +165,7 @@ def test_batched_with_the_single_boom_equals_one_by_one(params):
 
 
 def test_state_round_trip():
-    plant = ModelPlant(KNUCKLE)
+    plant = MujocoPlant(model=KNUCKLE)
     plant.reset(math.radians(25.0))
     _drive(plant, 60)
     saved = plant.get_state()
@@ -172,7 +173,7 @@ def test_state_round_trip():
     plant.set_state(saved)
     np.testing.assert_array_equal(plant.get_state(), saved)
     assert _drive(plant, 60, 60) == first
-    other = ModelPlant(KNUCKLE)  # a fresh plant restored to it continues the same
+    other = MujocoPlant(model=KNUCKLE)  # a fresh plant restored to it continues the same
     other.reset()
     other.set_state(saved)
     assert _drive(other, 60, 60) == first
@@ -181,7 +182,7 @@ def test_state_round_trip():
 
 
 def test_reset_poses_keyframe_joints_and_root():
-    plant = ModelPlant(KNUCKLE)
+    plant = MujocoPlant(model=KNUCKLE)
     m = plant.model
     obs = plant.reset()
     assert obs.theta == pytest.approx(m.key_qpos[0][0], abs=1e-15)  # the first keyframe
@@ -205,7 +206,7 @@ def test_two_cylinders_with_their_own_parameters():
     # V2 = A2 (y_max − y) + V0, each cylinder with its own β, k_q, areas and stroke. Over one
     # 1 ms tick the pressures move 0.1 % of the land's Δp, so the rate is constant to 1e-3.
     params = Params().replace(supply_pressure=2e7, leakage=0.0)
-    plant = ModelPlant(_compile(PISTONS), params)
+    plant = MujocoPlant(params, model=_compile(PISTONS))
     a, b = plant.cylinders
     assert (a["area_bore"], a["area_rod"], a["beta_e"]) == (0.01, 0.004, 1e9)
     assert (b["beta_e"], b["flow_gain"], b["clamp"]) == (2e9, 0.002, 0.0)
@@ -236,7 +237,7 @@ def test_two_cylinders_with_their_own_parameters():
 
 
 def test_command_one_spool_per_cylinder_or_the_first():
-    plant = ModelPlant(KNUCKLE)
+    plant = MujocoPlant(model=KNUCKLE)
     plant.reset()
     plant.command(1e-5)  # a number: the first cylinder, the others hold
     np.testing.assert_array_equal(plant.stepper.spool, [1e-5, plant.hold_spools[1]])
@@ -284,7 +285,7 @@ def _model_with(custom: str = "", actuator: str = "", tendon: str = 'range="0.5 
 )
 def test_malformed_declarations_are_refused_with_one_line(xml, match):
     with pytest.raises(ModelError) as info:
-        declared_cylinders(_compile(xml), Params().hydraulics)
+        declared_cylinders(_compile(xml), Params())
     text = str(info.value)
     assert match in text and "\n" not in text
 
@@ -300,11 +301,11 @@ def test_bad_models_are_refused_with_one_line(tmp_path):
     hinge = _model_with(actuator='<general name="cyl_x" joint="j" gainprm="1" '
                                  'biastype="affine"/>').replace('type="slide"', 'type="hinge"')
     with pytest.raises(ModelError, match="not a slide joint"):
-        ModelPlant(_compile(hinge))
+        MujocoPlant(model=_compile(hinge))
     free = _model_with().replace('<joint name="j" type="slide" axis="0 0 1"/>',
                                  '<freejoint name="j"/>')
     with pytest.raises(ModelError, match="free or ball joint"):
-        ModelPlant(_compile(free))
+        MujocoPlant(model=_compile(free))
     # a driven joint no cylinder acts on cannot rest
     loose = PISTONS.replace('<general name="cyl_b" joint="b" gainprm="1" biastype="affine"/>',
                             "").replace('<numeric name="cyl_b/beta_e" data="2e9"/>', "")
@@ -313,7 +314,7 @@ def test_bad_models_are_refused_with_one_line(tmp_path):
         '<text name="cyl_b/valve_model" data="ideal"/>', "").replace(
         'gravity="0 0 0"', 'gravity="-9.81 0 0"')
     with pytest.raises(ModelError, match="cannot hold joint 'b'"):
-        ModelPlant(_compile(loose)).reset()
+        MujocoPlant(model=_compile(loose)).reset()
 
 
 def test_open_loop_on_the_knuckle_moves_the_boom_and_the_jib_holds():
@@ -360,7 +361,7 @@ def test_simulate_model_open_loop_runs_clean(capsys, tmp_path):
     [
         (["--model", "/nonexistent/k.xml", "--controller", "open-loop"], "no such file"),
         (["--model", str(MODEL_PATH.parent / "flexarm.xml"), "--controller", "open-loop"],
-         "declares no cylinder"),
+         "initial angle 0 deg is outside the cylinder stroke"),  # its cylinder, no keyframe
         (["--model", KNUCKLE, "--controller", "backstepping"],
          "--controller backstepping does not run on --model"),
         (["--model", KNUCKLE, "--controller", "open-loop", "--theta-final", "85"],

@@ -2,9 +2,9 @@
 
 ``models/knuckle_boom.xml`` is :func:`knuckle_xml` of :class:`KnuckleBoom` (the defaults), written
 by :func:`write_knuckle` and committed; a test fails if the file differs from the generator's
-output. It declares its cylinders the way :mod:`mjflex.plants.model_plant` reads them (a ``general``
+output. It declares its cylinders the way :mod:`mjflex.plants.cylinders` reads them (a ``general``
 affine actuator ``cyl_<name>`` on a spatial tendon with the stroke as the tendon's ``range``,
-per-cylinder areas as ``<numeric name="cyl_<name>/area_bore">``), so ``ModelPlant`` and
+per-cylinder areas as ``<numeric name="cyl_<name>/area_bore">``), so ``MujocoPlant(model=...)`` and
 ``mjflex simulate --model models/knuckle_boom.xml --controller open-loop`` run the hydraulic
 layer on it.
 
@@ -277,7 +277,7 @@ def knuckle_xml(kb: KnuckleBoom | None = None, *, damping_coeff: float | None = 
         '    <site size="0.05" rgba="0.2 0.2 0.9 1"/>',
         "  </default>",
         "  <custom>",
-        "    <!-- per-cylinder hydraulic parameters (mjflex.plants.model_plant): the areas; the rest",
+        "    <!-- per-cylinder hydraulic parameters (mjflex.plants.cylinders): the areas; the rest",
         "         (supply, valve, oil, friction, stops) from the plant's Params -->",
         f'    <numeric name="cyl_boom/area_bore" data="{_g(a_boom[0])}"/>',
         f'    <numeric name="cyl_boom/area_rod" data="{_g(a_boom[1])}"/>',

@@ -1,7 +1,7 @@
 """One run on any declared model: ``mjflex simulate --model PATH --controller open-loop``.
 
 The open-loop valve step of the single boom (Fig. 4: the valve opened at t = 0, closed when θ
-reaches θ_final) on a :class:`~mjflex.plants.model_plant.ModelPlant`: the **first** cylinder (in
+reaches θ_final) on a :class:`~mjflex.plants.mujoco_plant.MujocoPlant` on a model: the **first** cylinder (in
 declaration order) opens toward the target of the **root joint**; every other cylinder holds its
 rest (its leakage-balanced holding spool, so it keeps its joint where the reset put it, up to the
 oil's compliance). The default opening is the single boom's rule (:func:`step_spool`, the target
@@ -22,19 +22,21 @@ from pathlib import Path
 from typing import Any
 
 import mujoco
+import numpy as np
 
-from mjflex.controllers.base import Setup
+from mjflex.controllers.base import LAW_OPEN_LOOP, LawPack, Setup
+from mjflex.controllers.open_loop import open_loop_tick
 from mjflex.interface import Observation
 from mjflex.metrics import compute_metrics
-from mjflex.plants.model_plant import ModelPlant
 from mjflex.params import Params
+from mjflex.plants.mujoco_plant import MujocoPlant
 from mjflex.rollout import RolloutTask, rollout_many
 from mjflex.simulate import RunResult, RunSpec, record
 
 __all__ = ["ModelOpenLoop", "step_spool", "run_model", "model_record", "min_move_time"]
 
 
-def step_spool(plant: ModelPlant, theta0: float, theta_final: float, force: float,
+def step_spool(plant: MujocoPlant, theta0: float, theta_final: float, force: float,
                travel_time: float = 1.5) -> float:
     """The first cylinder's spool [m] that moves the root joint from ``theta0`` to
     ``theta_final`` in about ``travel_time`` [s] (:func:`mjflex.controllers.open_loop.
@@ -58,7 +60,7 @@ def step_spool(plant: ModelPlant, theta0: float, theta_final: float, force: floa
     return sign * min(x + c["valve_deadband"], c["spool_max"])
 
 
-def _length_at(plant: ModelPlant, theta: float) -> float:
+def _length_at(plant: MujocoPlant, theta: float) -> float:
     """The first cylinder's length with the root joint at ``theta``, the chain as it is now."""
     m, d = plant.model, mujoco.MjData(plant.model)
     d.qpos[:] = plant.data.qpos
@@ -72,39 +74,47 @@ def _length_at(plant: ModelPlant, theta: float) -> float:
 
 class ModelOpenLoop:
     """The open-loop valve step on a model: the first cylinder's spool constant from t = 0 until
-    the root joint crosses the target, then 0 (the others hold: :meth:`ModelPlant.command`
+    the root joint crosses the target, then 0 (the others hold: :meth:`MujocoPlant.command`
     with one number). ``spool`` [m]: the opening, its sign set by the move (default
-    :func:`step_spool`); a new target mid-run reopens the valve toward it."""
+    :func:`step_spool`); a new target mid-run reopens the valve toward it. Its law is the
+    single boom's :func:`~mjflex.controllers.open_loop.open_loop_tick` (compiled: the run takes
+    the compiled tick loop)."""
 
     name = "open-loop"
 
-    def __init__(self, plant: ModelPlant, spool: float | None = None,
+    def __init__(self, plant: MujocoPlant, spool: float | None = None,
                  travel_time: float = 1.5) -> None:
         if spool is not None and not math.isfinite(spool):
             raise ValueError(f"spool must be finite, got {spool}")
         self.plant, self.opening, self.travel_time = plant, spool, travel_time
-        self.spool = 0.0
-        self.closed = False
+        self._state = np.zeros(4)  # open_loop_tick's scalars: spool, target, sign, closed
         self.diagnostics: dict[str, float] = {}
-        self._target = 0.0
-        self._sign = 1.0
         self._pending: float | None = None
+
+    @property
+    def spool(self) -> float:
+        """The first cylinder's opening [m]."""
+        return float(self._state[0])
+
+    @property
+    def closed(self) -> bool:
+        """Whether the valve has closed (the root joint reached the target)."""
+        return bool(self._state[3])
 
     def reset(self, setup: Setup) -> None:
         self._pending = None
         self._plan(setup.initial, setup.theta_final)
 
     def _plan(self, obs: Observation, target: float) -> None:
-        self._target = target
-        self._sign = 1.0 if target >= obs.theta else -1.0
+        sign = 1.0 if target >= obs.theta else -1.0
         c = self.plant.cylinders[0]
         force = obs.p1 * c["area_bore"] - obs.p2 * c["area_rod"]
         if self.opening is not None:
             dy = _length_at(self.plant, target) - obs.y
-            self.spool = math.copysign(abs(self.opening), dy if dy != 0.0 else self._sign)
+            spool = math.copysign(abs(self.opening), dy if dy != 0.0 else sign)
         else:
-            self.spool = step_spool(self.plant, obs.theta, target, force, self.travel_time)
-        self.closed = False
+            spool = step_spool(self.plant, obs.theta, target, force, self.travel_time)
+        self._state[:] = (spool, target, sign, 0.0)
 
     def set_target(self, theta_final: float) -> None:
         self._pending = theta_final
@@ -113,9 +123,11 @@ class ModelOpenLoop:
         if self._pending is not None:
             self._plan(obs, self._pending)
             self._pending = None
-        if not self.closed and (obs.theta - self._target) * self._sign >= 0.0:
-            self.closed = True
-        return 0.0 if self.closed else self.spool
+        return open_loop_tick(self._state, float(obs.theta))
+
+    def compiled_law(self) -> LawPack:
+        """The law as the compiled tick loop runs it (:func:`open_loop_tick`)."""
+        return LawPack(LAW_OPEN_LOOP, self._state)
 
     def gains(self) -> dict[str, Any]:
         return {"open_loop_spool_m": self.spool, "travel_time_s": self.travel_time,
@@ -128,7 +140,7 @@ def min_move_time(source: str | Path, params: Params | None, theta0: float, targ
     time [s] from rest at ``theta0`` until the root joint first reaches ``target`` with the
     first cylinder's valve commanded fully open (±spool_max) toward it, the others holding;
     ``None`` if it does not get there within ``limit`` s or runs into a stop first."""
-    plant = ModelPlant(source, params)
+    plant = MujocoPlant(params, model=source)
     obs = plant.reset(theta0)
     sign = 1.0 if target >= theta0 else -1.0
     dy = _length_at(plant, target) - obs.y
@@ -149,9 +161,9 @@ def run_model(source: str | Path, params: Params | None = None, *, theta0: float
     """The open-loop valve step on the model at ``source`` (``theta0`` None: the root joint
     where the model's first keyframe puts it), on ``params`` (built on ``preset``: reported,
     and on ``realistic`` the run also reports ``min_move_time_s``, as ``simulate`` does).
-    Raises ValueError (a :class:`~mjflex.plants.model_plant.ModelError` for the model) naming what is
+    Raises ValueError (a :class:`~mjflex.plants.cylinders.ModelError` for the model) naming what is
     wrong."""
-    plant = ModelPlant(source, params, compiled)
+    plant = MujocoPlant(params, compiled, model=source)
     if not (duration > 0.0 and math.isfinite(duration)):
         raise ValueError(f"duration must be > 0 s, got {duration:g}")
     plant.check_pose(theta0, "initial angle")

@@ -2,12 +2,14 @@
 
 :func:`rollout` runs one closed loop; :func:`rollout_many` runs several. A run on a compiled
 MuJoCo plant whose controller has a compiled law runs the ticks between moves and events in the
-compiled tick loop (:mod:`mjflex.plants.tick_loop`, no GIL), and several such runs go on threads, one per
-numba thread (:func:`run_on_threads`). Other runs go in lockstep, one control tick at a time: each
-controller decides in turn (Python), then every plant's physics steps of the tick run at once on
-all cores (:func:`mjflex.plants.engine.step_batch`). The Python tick (:meth:`_Run.decide`, the plant's
-steps, :meth:`_Run.finish`) is the reference every path equals bit for bit
-(tests/test_tick_loop.py).
+compiled tick loop (:mod:`mjflex.plants.tick_loop`, no GIL), and several such runs go on threads,
+one per numba thread (:func:`run_on_threads`). Other runs go in lockstep, one control tick at a
+time: each controller decides in turn (Python), then every plant's physics steps of the tick run
+at once on all cores (:func:`mjflex.plants.engine.step_batch`). The Python tick
+(:meth:`_Run.decide`, the plant's steps, :meth:`_Run.finish`) is the reference every path equals
+bit for bit (tests/test_tick_loop.py). A run is three things: its :class:`Schedule` (moves,
+events and the ticks Python must decide), its :class:`~mjflex.recorder.Recorder` (the arrays,
+then the :class:`~mjflex.recorder.Trajectory`) and the loop here.
 """
 
 from __future__ import annotations
@@ -19,76 +21,23 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
-
-import numpy as np
 
 from mjflex._interrupt import check as check_interrupt
 from mjflex.controllers.base import Controller, Setup
 from mjflex.interface import Observation, Plant, SimulationError, StrokeError
 from mjflex.plants.sensors import SensorModel
+from mjflex.recorder import READINGS, SIGNALS, Recorder, Trajectory
 from mjflex.timeline import PayloadChange, Timeline, TipForce, single_move
 
-__all__ = ["Trajectory", "RolloutTask", "rollout", "rollout_many", "SIGNALS", "READINGS",
-           "RunCancelled"]
-
-# Columns of the CSV contract, in order, then the extras: the plant's true state (``spool``
-# the valve's actual spool position), DESIGN "Cranes as built".
-SIGNALS = ("t", "theta", "theta_dot", "q1", "q1_dot", "tip_deflection", "spool", "torque",
-           "p1", "p2")
-# What each tick's controller was given and gave, recorded beside the true state: the spool
-# command it held over the tick, and what it read from its sensors (DESIGN "Cranes as built").
-READINGS = ("spool_cmd", "theta_meas", "tip_deflection_meas", "p1_meas", "p2_meas")
+__all__ = ["Trajectory", "RolloutTask", "Schedule", "rollout", "rollout_many", "SIGNALS",
+           "READINGS", "RunCancelled", "run_on_threads"]
 
 
 class RunCancelled(BaseException):
     """A run abandoned because its ``stop`` event was set (its batch stopped on an interrupt or
     on another run's error): raised in the run's thread at its next chunk or tick."""
-
-
-@dataclass
-class Trajectory:
-    """One rollout: a numpy array per signal, sampled at every control tick.
-
-    Every signal is the plant's true state at t_k, ``spool[k]`` the valve's actual spool
-    position [m]. ``extra`` holds :data:`READINGS` (``spool_cmd[k]``: the command held over
-    [t_k, t_k+1); ``theta_meas`` .. ``p2_meas``: what the controller read at t_k), the target,
-    payload and root moment in force, ``y`` and the controller's diagnostics (T_v, s, z, ...).
-    ``failure`` is the message of a run that stopped early (diverged or left the stroke), else
-    ``None``.
-    ``wall_time_s`` is the wall time of the loop it ran in (with ``meta["batch"]`` rollouts).
-    ``timeline`` holds the moves (``theta_final`` is the first target) and the events.
-    """
-
-    signals: dict[str, np.ndarray]
-    extra: dict[str, np.ndarray]
-    theta0: float
-    theta_final: float
-    duration: float
-    plant: str
-    controller: str
-    gains: dict[str, Any]
-    params: dict[str, Any]
-    steps: int
-    wall_time_s: float
-    cavitation_time_s: float
-    failure: str | None = None
-    meta: dict[str, Any] = field(default_factory=dict)
-    timeline: Timeline | None = None
-
-    def __getattr__(self, name: str) -> np.ndarray:
-        signals = self.__dict__.get("signals", {})
-        if name in signals:
-            return signals[name]
-        extra = self.__dict__.get("extra", {})
-        if name in extra:
-            return extra[name]
-        raise AttributeError(name)
-
-    def columns(self) -> dict[str, np.ndarray]:
-        """Every series, the CSV contract's first, then ``y`` and the diagnostics."""
-        return {**self.signals, **self.extra}
 
 
 @dataclass
@@ -111,28 +60,45 @@ class RolloutTask:
             raise ValueError("theta_final must be the timeline's first target")
 
 
-def _schedule(timeline: Timeline, rate: float) -> tuple[dict[int, float], dict[int, list]]:
-    """Moves and plant actions by the tick they act on: {tick: target} (after the first) and
-    {tick: [("payload", kg) | ("force", (fx, fz))]}, the force being the sum of every tip force
-    active from that tick on."""
-    moves = {round(m.at * rate): m.theta for m in timeline.moves[1:]}
-    actions: dict[int, list] = {}
-    forces: list[TipForce] = [e for e in timeline.events if isinstance(e, TipForce)]
-    for e in timeline.events:
-        if isinstance(e, PayloadChange):
-            actions.setdefault(round(e.at * rate), []).append(("payload", e.payload))
-    edges = sorted({round(f.at * rate) for f in forces}
-                   | {round(f.end * rate) for f in forces if math.isfinite(f.end)})
-    for tick in edges:
-        on = [f for f in forces if round(f.at * rate) <= tick < (
-            round(f.end * rate) if math.isfinite(f.end) else math.inf)]
-        actions.setdefault(tick, []).append(
-            ("force", (sum(f.fx for f in on), sum(f.fz for f in on))))
-    return moves, actions
+@dataclass(frozen=True)
+class Schedule:
+    """A run's timeline by control tick: ``moves`` {tick: target [rad]} (after the first),
+    ``actions`` {tick: [("payload", kg) | ("force", (fx, fz))]} (the force the sum of every tip
+    force active from that tick on), and ``n_ticks``."""
+
+    moves: dict[int, float]
+    actions: dict[int, list]
+    n_ticks: int
+
+    @classmethod
+    def of(cls, timeline: Timeline, rate: float, n_ticks: int) -> Schedule:
+        """The schedule of ``timeline`` at the control ``rate`` [Hz]."""
+        moves = {round(m.at * rate): m.theta for m in timeline.moves[1:]}
+        actions: dict[int, list] = {}
+        forces: list[TipForce] = [e for e in timeline.events if isinstance(e, TipForce)]
+        for e in timeline.events:
+            if isinstance(e, PayloadChange):
+                actions.setdefault(round(e.at * rate), []).append(("payload", e.payload))
+        edges = sorted({round(f.at * rate) for f in forces}
+                       | {round(f.end * rate) for f in forces if math.isfinite(f.end)})
+        for tick in edges:
+            on = [f for f in forces if round(f.at * rate) <= tick < (
+                round(f.end * rate) if math.isfinite(f.end) else math.inf)]
+            actions.setdefault(tick, []).append(
+                ("force", (sum(f.fx for f in on), sum(f.fz for f in on))))
+        return cls(moves, actions, n_ticks)
+
+    def python_ticks(self) -> list[int]:
+        """The ticks Python decides when the others run compiled: a move's, an event's (the
+        plant changes), the last."""
+        return sorted({*self.moves, *(k for k in self.actions if k < self.n_ticks),
+                       self.n_ticks})
 
 
 class _Run:
-    """The bookkeeping of one closed loop: sensors, controller, the recorded arrays."""
+    """One closed loop: its sensors, its :class:`Schedule`, its
+    :class:`~mjflex.recorder.Recorder`, and the tick (:meth:`decide`, the plant's steps,
+    :meth:`finish`) or the compiled chunk (:meth:`advance`) that moves it on."""
 
     def __init__(self, task: RolloutTask, frame_rate: float,
                  on_tick: Callable[[Observation, float, dict[str, float]], None] | None) -> None:
@@ -143,8 +109,8 @@ class _Run:
         plant, controller = task.plant, task.controller
         params = plant.params
         rate = params.sim.control_rate
-        self.n_ticks = int(round(duration * rate))
-        if self.n_ticks < 1:
+        n_ticks = int(round(duration * rate))
+        if n_ticks < 1:
             raise ValueError(f"duration must span at least one control tick (1/{rate:g} s), "
                              f"got {duration}")
         self.sensors = SensorModel(params)
@@ -157,34 +123,19 @@ class _Run:
                                initial=self.sensors(self.obs), hold_spool=plant.hold_spool,
                                plant=plant.name, at_rest=at_rest))
         task.timeline.check(duration, rate)
-        self.moves, self.actions = _schedule(task.timeline, rate)
+        self.schedule = Schedule.of(task.timeline, rate, n_ticks)
+        self.n_ticks = n_ticks
         self.target = task.theta_final
         self.payload = params.boom.payload
-        self.rows = np.full((self.n_ticks + 1, len(SIGNALS)), np.nan)
-        self.ys = np.full(self.n_ticks + 1, np.nan)
-        self.timed = np.full((self.n_ticks + 1, 3), np.nan)  # theta_target, payload, root M
-        self.read = np.full((self.n_ticks + 1, len(READINGS)), np.nan)
-        self.diag: dict[str, np.ndarray] = {}
-        self.every = max(1, int(round(rate / frame_rate))) if frame_rate > 0 else 0
-        n_frames = self.n_ticks // self.every + 1 if self.every else 0
+        every = max(1, int(round(rate / frame_rate))) if frame_rate > 0 else 0
         points, _, _ = plant.boom_geometry()
-        self.frame_t = np.zeros(n_frames)
-        self.frame_boom = np.zeros((n_frames, *points.shape))
-        self.frame_pin = np.zeros((n_frames, 3))
-        self.base = np.zeros(3)
-        self.n_frames = 0
+        self.recorder = Recorder(n_ticks, every, points.shape[0])
         self.on_tick = on_tick
         # the compiled tick loop where it can run: between the ticks Python must decide
-        law = getattr(controller, "compiled_law", None)
-        views = getattr(plant, "loop_views", None)
         self.compiled = _compilable(task, on_tick)
         if self.compiled:
-            self.law, self.views = law, views()
-            self.python_ticks = sorted({*self.moves, *(k for k in self.actions
-                                                      if k < self.n_ticks), self.n_ticks})
-            from mjflex.plants.tick_loop import DIAGNOSTICS_WIDTH
-
-            self.diag_block = np.full((self.n_ticks + 1, DIAGNOSTICS_WIDTH), np.nan)
+            self.law = controller.compiled_law
+            self.python_ticks = self.schedule.python_ticks()
         self.failure: str | None = None
         self.failure_kind: str | None = None
         self.k = 0
@@ -192,36 +143,24 @@ class _Run:
 
     def decide(self) -> float | None:
         """Record tick ``k`` and return the spool to hold over it, or ``None`` at the end."""
-        k, obs, ctrl = self.k, self.obs, self.task.controller
-        if k in self.moves:  # the controller is told each move, and plans it
-            self.target = self.moves[k]
+        k, obs, ctrl, plant = self.k, self.obs, self.task.controller, self.task.plant
+        if k in self.schedule.moves:  # the controller is told each move, and plans it
+            self.target = self.schedule.moves[k]
             ctrl.set_target(self.target)
         reading = self.sensors(obs)
         spool = float(ctrl(reading))
         if k < self.n_ticks:  # events act over [t_k, t_k+1); the controller is not told
-            for kind, value in self.actions.get(k, ()):
+            for kind, value in self.schedule.actions.get(k, ()):
                 if kind == "payload":
                     self.payload = value
-                    self.task.plant.set_payload(value)
+                    plant.set_payload(value)
                 else:
-                    self.task.plant.set_tip_force(*value)
-        self.timed[k] = (self.target, self.payload, obs.root_moment)
-        self.rows[k] = (obs.t, obs.theta, obs.theta_dot, obs.q1, obs.q1_dot,
-                        obs.tip_deflection, obs.spool, obs.torque, obs.p1, obs.p2)
-        self.read[k] = (spool, reading.theta, reading.tip_deflection, reading.p1, reading.p2)
-        self.ys[k] = obs.y
-        diag = self.diag
-        for key, value in ctrl.diagnostics.items():
-            if key not in diag:
-                diag[key] = np.full(self.n_ticks + 1, np.nan)
-            diag[key][k] = value
+                    plant.set_tip_force(*value)
+        self.recorder.tick(k, obs, spool, reading, self.target, self.payload)
+        self.recorder.diagnostics(k, ctrl.diagnostics)
         if self.on_tick is not None:
             self.on_tick(obs, spool, ctrl.diagnostics)
-        if self.every and k % self.every == 0:
-            f = self.n_frames
-            self.frame_boom[f], self.frame_pin[f], self.base[:] = self.task.plant.boom_geometry()
-            self.frame_t[f] = obs.t
-            self.n_frames = f + 1
+        self.recorder.frame_of(k, obs.t, plant)
         if k == self.n_ticks:
             self.done = True
             return None
@@ -229,8 +168,8 @@ class _Run:
 
     def advance(self, raise_on_failure: bool) -> None:
         """One Python tick (:meth:`decide`, the plant's steps, :meth:`finish`), or a chunk of
-        ticks in the compiled loop (:func:`mjflex.plants.tick_loop.run_ticks`) up to the next tick
-        Python must decide."""
+        ticks in the compiled loop (:func:`mjflex.plants.tick_loop.run_ticks`) up to the next
+        tick Python must decide."""
         k, plant = self.k, self.task.plant
         end = (self.python_ticks[bisect.bisect_left(self.python_ticks, k)] if self.compiled
                else k)
@@ -242,25 +181,20 @@ class _Run:
                 self.finish(stepper.steps(plant.params.sim.steps_per_tick, stepper.spool),
                             raise_on_failure)
             return
-        from mjflex.plants.tick_loop import CHUNK_TICKS, law_arguments, run_ticks
+        from mjflex.plants.tick_loop import CHUNK_TICKS, SensorViews, law_views, run_ticks
 
         end = min(end, k + CHUNK_TICKS)
-        law, sensors = self.law(), self.sensors
+        law, sensors, rec = self.law(), self.sensors, self.recorder
         noise = sensors.noise_block(end - k)
-        last, clamped, self.n_frames = run_ticks(
-            *self.views, *law_arguments(law), sensors.sigma, sensors.resolution, noise,
-            self.rows, self.read, self.ys, self.timed, self.diag_block, self.frame_t,
-            self.frame_boom, self.frame_pin, self.base, self.every, self.n_frames,
-            float(plant.data.time),
-            float(self.target), float(self.payload), k, end)
+        last, clamped, rec.frame = run_ticks(
+            plant.stepper.views, plant.stepper.cylinders, plant.views, plant.bound_views(),
+            plant.frame_views(), law_views(law),
+            SensorViews(sensors.sigma, sensors.resolution, noise), rec.views,
+            plant.steps_per_tick, rec.frame, float(plant.data.time), float(self.target),
+            float(self.payload), k, end)
         if last < end - 1:  # stopped at a tick the plant may fail: the unread draws go back
             sensors.give_back(noise[last + 1 - k:])
-        for i, name in enumerate(law.diagnostics):
-            if name not in self.diag:
-                self.diag[name] = np.full(self.n_ticks + 1, np.nan)
-            self.diag[name][k:last + 1] = self.diag_block[k:last + 1, i]
-        self.task.controller.diagnostics = dict(zip(
-            law.diagnostics, self.diag_block[last, :len(law.diagnostics)].tolist(), strict=True))
+        self.task.controller.diagnostics = rec.law_diagnostics(law.diagnostics, k, last)
         self.k = last
         self.finish(clamped, raise_on_failure)
 
@@ -280,39 +214,26 @@ class _Run:
     def trajectory(self, wall: float, batch: int) -> Trajectory:
         task, k = self.task, self.k
         plant, params = task.plant, task.plant.params
-        rows, ys = self.rows[:k + 1], self.ys[:k + 1]
-        signals = {name: rows[:, i].copy() for i, name in enumerate(SIGNALS)}
-        extra = {"theta_target": self.timed[:k + 1, 0].copy(),
-                 "spool_cmd": self.read[:k + 1, 0].copy(),
-                 "payload": self.timed[:k + 1, 1].copy(),
-                 **{name: self.read[:k + 1, i].copy() for i, name in enumerate(READINGS)
-                    if i > 0},
-                 "root_moment": self.timed[:k + 1, 2].copy(),
-                 "y": ys, **{key: v[:k + 1] for key, v in self.diag.items()}}
-        f = self.n_frames
-        t, boom, pin = self.frame_t[:f], self.frame_boom[:f], self.frame_pin[:f]
-        return Trajectory(
-            signals=signals, extra=extra, theta0=task.theta0, theta_final=task.theta_final,
-            duration=task.duration, plant=plant.name, controller=task.controller.name,
-            gains=task.controller.gains(), params=params.flat(),
-            steps=k * params.sim.steps_per_tick, wall_time_s=wall,
+        return self.recorder.trajectory(
+            k, theta0=task.theta0, theta_final=task.theta_final, duration=task.duration,
+            plant=plant.name, controller=task.controller.name, gains=task.controller.gains(),
+            params=params.flat(), steps=k * params.sim.steps_per_tick, wall_time_s=wall,
             cavitation_time_s=float(plant.cavitation_time), failure=self.failure,
-            meta={"frames": {"t": t.copy(), "boom": boom.copy(), "pin": pin.copy(),
-                             "base": self.base},
-                  "compiled": bool(getattr(plant, "compiled", False)),
+            timeline=task.timeline,
+            meta={"compiled": bool(getattr(plant, "compiled", False)),
                   "tick_loop": self.compiled, "batch": batch,
                   "failure_kind": self.failure_kind,
                   "end_stop_time_s": float(getattr(plant, "end_stop_time", 0.0)),
                   "end_stop_energy_j": float(getattr(plant, "end_stop_energy", 0.0)),
-                  "hydraulic_energy_j": float(getattr(plant, "hydraulic_energy", 0.0))},
-            timeline=task.timeline)
+                  "hydraulic_energy_j": float(getattr(plant, "hydraulic_energy", 0.0))})
 
 
 def _compilable(task: RolloutTask, on_tick: Any) -> bool:
     """Whether the run of ``task`` can take the compiled tick loop (:mod:`mjflex.plants.tick_loop`):
     a compiled MuJoCo plant, a controller with a compiled law, no per-tick callback."""
     return (on_tick is None and hasattr(task.controller, "compiled_law")
-            and hasattr(task.plant, "loop_views") and bool(getattr(task.plant, "compiled", False)))
+            and hasattr(task.plant, "frame_views")
+            and bool(getattr(task.plant, "compiled", False)))
 
 
 def _threads() -> int:

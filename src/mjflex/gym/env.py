@@ -67,7 +67,7 @@ from mjflex.interface import Observation, SimulationError, StrokeError, check_in
 from mjflex.params import ParamError, Params
 from mjflex.plants import make_plant
 from mjflex.presets import preset_params
-from mjflex.rollout import SIGNALS, Trajectory, _schedule
+from mjflex.rollout import SIGNALS, Schedule, Trajectory
 from mjflex.plants.sensors import SensorModel
 from mjflex.table1 import BETA_RANGE, PAYLOAD_RANGE
 from mjflex.timeline import Move, Scenario, ScenarioError, Timeline, load_scenario, single_move
@@ -295,7 +295,8 @@ class FlexBoomEnv(gymnasium.Env):
         self._n_steps = sim.steps_per_tick
         self._n_ticks = int(round(ep.duration * self._rate))
         self._spool_max = params.hydraulics.spool_max
-        self._moves, self._actions = _schedule(ep.timeline, self._rate)
+        schedule = Schedule.of(ep.timeline, self._rate, self._n_ticks)
+        self._moves, self._actions = schedule.moves, schedule.actions
         self._target = ep.timeline.moves[0].theta
         self._payload = params.boom.payload
         true = plant.reset(ep.theta0)
@@ -462,7 +463,7 @@ class FlexBoomEnv(gymnasium.Env):
             mujoco.mj_getState(m, d, physics, kind)
             state["_plant_state"] = {
                 "params": plant.params, "state": plant.get_state(), "physics": physics,
-                "payload": float(m.body_mass[plant.index.payload]),
+                "payload": float(m.body_mass[plant.payload_body]),
                 "hold_spool": plant.hold_spool, "spool": plant.stepper.spool.copy()}
         return state
 

@@ -39,6 +39,7 @@ from __future__ import annotations
 import ctypes
 import functools
 import os
+import weakref
 from pathlib import Path
 from typing import NamedTuple
 
@@ -49,9 +50,10 @@ from mjflex._jit import CACHE_DIR, HAVE_NUMBA, jit
 from mjflex.hydraulics.end_stop import end_stop_slope
 from mjflex.hydraulics.stepper import STOP_ENERGY, cylinder_step
 
-__all__ = ["EngineError", "StepFunctions", "library", "step_functions", "available",
-           "PythonStepper", "CompiledStepper", "make_stepper", "run_steps", "run_steps_batch",
-           "step_batch", "book_stops", "stop_slopes"]
+__all__ = ["EngineError", "StepFunctions", "MjViews", "CylinderViews", "library",
+           "step_functions", "available", "address", "call_mujoco", "PythonStepper",
+           "CompiledStepper", "make_stepper", "run_steps", "run_steps_batch", "step_batch",
+           "book_stops", "stop_slopes"]
 
 MIN_MUJOCO = (3, 0)  # mj_step1/mj_step2(const mjModel*, mjData*) and ``_address`` since then
 
@@ -61,10 +63,42 @@ class EngineError(RuntimeError):
 
 
 class StepFunctions(NamedTuple):
-    """C entry points of MuJoCo's split step, as integer addresses."""
+    """C entry points of MuJoCo's split step and of the kinematics a model's observation
+    recomputes on a shadow MjData (:mod:`mjflex.plants.observe`), as integer addresses."""
 
     step1: int
     step2: int
+    kinematics: int
+    com_pos: int
+    com_vel: int
+
+
+class MjViews(NamedTuple):
+    """What the physics loop reads and writes of one MuJoCo model and its data: the step's C
+    addresses, MjModel's and MjData's addresses, the bindings' numpy views (they stay valid for
+    the MjData's life: MuJoCo never reallocates its arena), the cylinders' actuators and dt."""
+
+    step1: int
+    step2: int
+    model: int
+    data: int
+    length: np.ndarray  # actuator_length
+    velocity: np.ndarray  # actuator_velocity
+    ctrl: np.ndarray
+    bias: np.ndarray  # actuator_biasprm
+    sensordata: np.ndarray
+    act: np.ndarray  # the cylinders' actuator ids
+    dt: float
+
+
+class CylinderViews(NamedTuple):
+    """The cylinders of one plant: their :data:`~mjflex.hydraulics.stepper.CYLINDER_DTYPE`
+    records, their state rows (:data:`~mjflex.hydraulics.stepper.STATE_FIELDS`) and the spool
+    each holds over the steps [m]."""
+
+    cyl: np.ndarray
+    state: np.ndarray
+    spool: np.ndarray
 
 
 def _version(text: str) -> tuple[int, ...]:
@@ -72,6 +106,9 @@ def _version(text: str) -> tuple[int, ...]:
         return tuple(int(p) for p in text.split(".")[:2])
     except ValueError:
         raise EngineError(f"cannot read the MuJoCo version {text!r}") from None
+
+
+_ENTRY_POINTS = ("mj_step1", "mj_step2", "mj_kinematics", "mj_comPos", "mj_comVel")
 
 
 @functools.cache
@@ -90,7 +127,7 @@ def library(version: str | None = None, folder: str | None = None) -> ctypes.CDL
         raise EngineError(f"no MuJoCo shared library for MuJoCo {version} in {folder} "
                           f"(looked for {', '.join(names)}); use compiled=False")
     lib = ctypes.CDLL(str(path))
-    for name in ("mj_step1", "mj_step2"):
+    for name in _ENTRY_POINTS:
         if not hasattr(lib, name):
             raise EngineError(f"{path.name} has no {name}; use compiled=False")
     if not hasattr(mujoco.MjData, "_address") or not hasattr(mujoco.MjModel, "_address"):
@@ -99,11 +136,36 @@ def library(version: str | None = None, folder: str | None = None) -> ctypes.CDL
     return lib
 
 
+@functools.cache
 def step_functions() -> StepFunctions:
-    """Addresses of ``mj_step1``/``mj_step2`` in :func:`library`."""
+    """Addresses of :data:`StepFunctions`' entry points in :func:`library`; where the compiled
+    engine cannot run (no numba), small stand-ins that :func:`call_mujoco` maps to the bindings."""
+    if not HAVE_NUMBA:
+        return StepFunctions(*range(1, len(_ENTRY_POINTS) + 1))
     lib = library()
-    return StepFunctions(ctypes.cast(lib.mj_step1, ctypes.c_void_p).value,
-                         ctypes.cast(lib.mj_step2, ctypes.c_void_p).value)
+    return StepFunctions(*(ctypes.cast(getattr(lib, name), ctypes.c_void_p).value
+                           for name in _ENTRY_POINTS))
+
+
+_STRUCTS: weakref.WeakValueDictionary = weakref.WeakValueDictionary()
+
+
+def address(obj: mujoco.MjModel | mujoco.MjData) -> int:
+    """``obj``'s struct address for compiled code (and for :func:`call_mujoco` without numba,
+    which finds the object by it)."""
+    _STRUCTS[obj._address] = obj
+    return int(obj._address)
+
+
+def call_mujoco(fn: int, model: int, data: int) -> None:
+    """Call MuJoCo's ``void fn(const mjModel*, mjData*)`` at address ``fn`` on the structs at
+    ``model`` and ``data``: in compiled code a direct C call; in plain Python (``MJFLEX_NO_JIT``)
+    the binding of the same function on the objects :func:`address` registered."""
+    fns = step_functions()
+    binding = {fns.step1: mujoco.mj_step1, fns.step2: mujoco.mj_step2,
+               fns.kinematics: mujoco.mj_kinematics, fns.com_pos: mujoco.mj_comPos,
+               fns.com_vel: mujoco.mj_comVel}[fn]
+    binding(_STRUCTS[model], _STRUCTS[data])
 
 
 def available() -> bool:
@@ -120,10 +182,10 @@ def available() -> bool:
 if HAVE_NUMBA:
     from llvmlite import ir
     from numba import types
-    from numba.extending import intrinsic
+    from numba.extending import intrinsic, overload
 
     @intrinsic
-    def _call_step(typingctx, fn, model, data):
+    def _call_c(typingctx, fn, model, data):
         """Call ``void fn(const mjModel*, mjData*)`` at integer address ``fn``."""
         def codegen(context, builder, sig, args):
             ptr = ir.IntType(8).as_pointer()
@@ -132,9 +194,10 @@ if HAVE_NUMBA:
             builder.call(f, [builder.inttoptr(args[1], ptr), builder.inttoptr(args[2], ptr)])
             return context.get_dummy_value()
         return types.void(types.intp, types.intp, types.intp), codegen
-else:  # the compiled loop below is then never called
-    def _call_step(fn, model, data):  # pragma: no cover
-        raise EngineError("the compiled engine needs numba")
+
+    @overload(call_mujoco)
+    def _call_mujoco_compiled(fn, model, data):
+        return lambda fn, model, data: _call_c(fn, model, data)
 
 
 @jit
@@ -173,12 +236,12 @@ def book_stops(cyl: np.ndarray, state: np.ndarray, sensordata: np.ndarray, lengt
 
 
 @jit(nogil=True)
-def run_steps(step1: int, step2: int, model: int, data: int, cyl: np.ndarray, state: np.ndarray,
-              spool: np.ndarray, length: np.ndarray, velocity: np.ndarray, ctrl: np.ndarray,
-              bias: np.ndarray, sensordata: np.ndarray, act: np.ndarray, dt: float,
-              n: int) -> int:
-    """``n`` physics steps of the loop in the module docstring; returns the number of
-    cylinder steps in which the cavitation clamp acted."""
+def run_steps(mj: MjViews, cylinders: CylinderViews, n: int) -> int:
+    """``n`` physics steps of the loop in the module docstring, each cylinder ``i`` holding
+    ``cylinders.spool[i]``; returns the number of cylinder steps in which the cavitation clamp
+    acted."""
+    cyl, state, spool, act = cylinders.cyl, cylinders.state, cylinders.spool, mj.act
+    length, velocity, dt = mj.length, mj.velocity, mj.dt
     clamped = 0
     before = np.empty(act.size)
     slopes = np.empty(act.size)
@@ -189,12 +252,12 @@ def run_steps(step1: int, step2: int, model: int, data: int, cyl: np.ndarray, st
             v = velocity[a]
             before[i] = v
             force, damping, hit = cylinder_step(cyl[i], state[i], spool[i], length[a], v, dt)
-            ctrl[a] = force + damping * v
-            bias[a, 2] = -damping
+            mj.ctrl[a] = force + damping * v
+            mj.bias[a, 2] = -damping
             clamped += hit
-        _call_step(step2, model, data)
-        _call_step(step1, model, data)
-        book_stops(cyl, state, sensordata, length, before, slopes, velocity, act, dt)
+        call_mujoco(mj.step2, mj.model, mj.data)
+        call_mujoco(mj.step1, mj.model, mj.data)
+        book_stops(cyl, state, mj.sensordata, length, before, slopes, velocity, act, dt)
     return clamped
 
 
@@ -202,16 +265,13 @@ if HAVE_NUMBA:
     import numba
 
     @numba.njit(cache=CACHE_DIR is not None, nogil=True, parallel=True, error_model="numpy")
-    def run_steps_batch(step1: int, step2: int, models: np.ndarray, datas: np.ndarray, cyls,
-                        states, spools, lengths, velocities, ctrls, biases, sensordatas, acts,
-                        dt: np.ndarray, n: int, clamped: np.ndarray) -> None:
-        """:func:`run_steps` for many plants at once, one plant per core (``prange``); plant
-        ``b``'s clamped steps are added to ``clamped[b]``."""
-        for i in numba.prange(models.size):
+    def run_steps_batch(mjs, cylinders, n: int, clamped: np.ndarray) -> None:
+        """:func:`run_steps` for many plants at once (``mjs``, ``cylinders``: typed lists of
+        their records), one plant per core (``prange``); plant ``b``'s clamped steps are added
+        to ``clamped[b]``."""
+        for i in numba.prange(len(mjs)):
             b = np.int64(i)  # prange counts in uint64
-            clamped[b] += run_steps(step1, step2, models[b], datas[b], cyls[b], states[b],
-                                    spools[b], lengths[b], velocities[b], ctrls[b], biases[b],
-                                    sensordatas[b], acts[b], dt[b], n)
+            clamped[b] += run_steps(mjs[b], cylinders[b], n)
 else:  # pragma: no cover
     run_steps_batch = None
 
@@ -260,13 +320,15 @@ class CompiledStepper(PythonStepper):
         super().__init__(model, data, cyl, state, act)
         fns = step_functions()
         d = data
-        # the views stay valid for the MjData's life: MuJoCo never reallocates its arena
-        self._args = (fns.step1, fns.step2, model._address, d._address, cyl, state)
-        self._views = (d.actuator_length, d.actuator_velocity, d.ctrl, model.actuator_biasprm,
-                       d.sensordata, act, self.dt)
+        self.views = MjViews(fns.step1, fns.step2, address(model), address(d),
+                             d.actuator_length, d.actuator_velocity, d.ctrl,
+                             model.actuator_biasprm, d.sensordata, act, self.dt)
+        self.cylinders = CylinderViews(cyl, state, self.spool)
 
     def steps(self, n: int, spool: np.ndarray) -> int:
-        return run_steps(*self._args, spool, *self._views, n)
+        if spool is not self.spool:
+            self.spool[:] = spool
+        return run_steps(self.views, self.cylinders, n)
 
 
 def make_stepper(compiled: bool | None, model: mujoco.MjModel, data: mujoco.MjData,
@@ -291,21 +353,14 @@ class _Batch:
     def __init__(self, steppers: list[CompiledStepper]) -> None:
         from numba import typed
 
-        fns = step_functions()
         self.size = len(steppers)
-        self.fns = (fns.step1, fns.step2)
-        self.models = np.array([s._args[2] for s in steppers], dtype=np.intp)
-        self.datas = np.array([s._args[3] for s in steppers], dtype=np.intp)
-        self.lists = tuple(typed.List([s._args[k] for s in steppers]) for k in (4, 5))
-        self.spools = typed.List([s.spool for s in steppers])
-        self.views = tuple(typed.List([s._views[k] for s in steppers]) for k in range(6))
-        self.dt = np.array([s.dt for s in steppers])
+        self.mjs = typed.List([s.views for s in steppers])
+        self.cylinders = typed.List([s.cylinders for s in steppers])
         self.clamped = np.zeros(self.size, dtype=np.int64)
 
     def steps(self, n: int) -> np.ndarray:
         self.clamped[:] = 0
-        run_steps_batch(*self.fns, self.models, self.datas, *self.lists, self.spools,
-                        *self.views, self.dt, n, self.clamped)
+        run_steps_batch(self.mjs, self.cylinders, n, self.clamped)
         return self.clamped
 
 

@@ -1,4 +1,13 @@
-"""The MuJoCo plant: the N-link chain driven by the hydraulic cylinder.
+"""The MuJoCo plant: any MJCF whose cylinders are declared, the single boom by default.
+
+``MujocoPlant(params)`` is the paper's boom: the N-link chain tuned to the beam
+(:func:`mjflex.mjcf.tune_chain`) driven by one cylinder; ``MujocoPlant(params, model=PATH)``
+is any MJCF with cylinders declared as :mod:`mjflex.plants.cylinders` says (the knuckle boom:
+two). It is one plant either way: the cylinders' hydraulics stepped every physics step by
+:mod:`mjflex.plants.engine`, the end stops as MuJoCo limit constraints
+(:mod:`mjflex.plants.stops`), the rest found by one static equilibrium, one state vector, one
+check; only what a tick reports differs, the single boom's chain adding its modal coordinate
+(:mod:`mjflex.plants.observe`, ``CHAIN``) to what any model reports (``MODEL``).
 
 One physics step (semi-implicit Euler, dt = ``timestep``; the loop of :mod:`mjflex.plants.engine`)::
 
@@ -13,25 +22,43 @@ column and the masses form a symplectic pair, as position and velocity do in MuJ
 The pressures are plant state here (``hydraulic_state``), beside MjData, so reset, save and
 restore carry them.
 
-On the chain, q1 is the least-squares projection of the chain's deflection w (normal to the root
-segment, at the N hinges and the tip) onto φ1 at the same points: q1 = φᵀw / φᵀφ; q̇1 likewise
-from ẇ. The tip deflection is w at the tip.
+The plant follows the :class:`~mjflex.interface.Plant` protocol:
+
+- ``reset(theta0)``: the model at its first keyframe (or ``qpos0``; ``keyframe=``, ``joints=``
+  choose others), the root joint at ``theta0``; the elastic joints at their static sag with the
+  cylinders holding (fixed point of qfrc_smooth + Σ F_c ∂y_c/∂q = 0: driven rows give the
+  forces, elastic rows the sag), then each cylinder at :func:`~mjflex.hydraulics.stepper.
+  rest_state` for its force (the valve's leakage-balanced null);
+- ``advance(spool)`` / ``command(spool)``: **one spool per cylinder** (a sequence in
+  declaration order, the actuator order), or a number: the first cylinder's, the others at
+  their holding spool (``hold_spools``), what a single-output controller drives;
+- ``get_state()`` / ``set_state()``: time, qpos, qvel, act, qacc_warmstart, every cylinder's
+  state row, the holding spools and the clamp count: a restored plant continues bit for bit;
+- ``stepper``: :func:`mjflex.plants.engine.make_stepper` on all cylinders (``compiled``:
+  ``None`` where available, ``False`` the plain-Python reference; equal bit for bit);
+- ``loop_views()``: the named records the compiled tick loop runs it with
+  (:mod:`mjflex.plants.tick_loop`).
+
+The :class:`~mjflex.interface.Observation` is the root joint's θ and θ̇ and the first
+cylinder's P1, P2, y, spool and torque; ``q1``, ``q1_dot``, ``tip_deflection`` as
+:mod:`mjflex.plants.observe` computes them for the boom's kind.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 import threading
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any, NamedTuple
 
 import mujoco
 import numpy as np
 
 from mjflex import names
-from mjflex._jit import jit
 from mjflex.beam import mode_shape
-from mjflex.plants.engine import make_stepper
-from mjflex.hydraulics import CylinderGeometry, HydraulicCylinder, cylinder_force, joint_torque
+from mjflex.hydraulics import HydraulicCylinder, cylinder_force
 from mjflex.hydraulics.stepper import (
     CYLINDER_DTYPE,
     P1,
@@ -47,22 +74,39 @@ from mjflex.interface import (
     STOP_OVERTRAVEL,
     HydraulicBook,
     Observation,
-    SteppedPlant,
+    SimulationError,
     check_in_stroke,
     check_run,
 )
 from mjflex.mjcf import chain_layout, tune_chain
-from mjflex.params import Params
+from mjflex.params import ParamError, Params
+from mjflex.plants.cylinders import ModelError, declared_cylinders
+from mjflex.plants.engine import address, make_stepper, step_functions
+from mjflex.plants.observe import (
+    ANCHOR,
+    BODY,
+    CHAIN,
+    MODEL,
+    NO_FLOAT,
+    SITE,
+    FrameViews,
+    ObserveViews,
+    TickValues,
+    draw_frame,
+    observe,
+)
 from mjflex.plants.stops import StopSpec, compile_with_stops, configure_stops
 
-__all__ = ["MujocoPlant", "ChainIndex", "chain_deflection", "mujoco_warnings"]
+__all__ = ["MujocoPlant", "BoundViews", "mujoco_warnings"]
 
 _MUJOCO_WARNINGS: list[str] = []  # MuJoCo's warning texts, kept here instead of stdout and
 # MUJOCO_LOG.TXT; a plant's divergence check names the latest. The sink is installed once and
 # holds nothing of any plant.
-
-
 _LATEST = threading.local()  # the newest warning raised on this thread (runs go on threads)
+MAX_ELASTIC = 0.5  # rad (or m) on any elastic joint: far beyond any elastic deflection
+MAX_SPEED = 1e3  # rad/s (or m/s) on any dof
+STROKE_MARGIN_MODEL = 0.005  # of a model's stroke: a rest this close to an end is refused
+_HINGE, _SLIDE = int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)
 
 
 def _sink(text: str) -> None:
@@ -80,267 +124,451 @@ def mujoco_warnings() -> list[str]:
     return _MUJOCO_WARNINGS
 
 
-_MAX_HINGE_ANGLE = 0.5  # rad per elastic hinge: far beyond any elastic deflection
-_MAX_SPEED = 1e3  # rad/s on any joint
+class BoundViews(NamedTuple):
+    """The plant's divergence and stroke bounds (:meth:`MujocoPlant.finish_tick`'s check), for
+    a compiled loop to tell which ticks may fail it: MuJoCo's warning counters and the index
+    of the bad-acceleration one, the largest elastic deflection and joint speed, and each
+    cylinder's allowed length (its stroke, or its over-travel with end stops)."""
+
+    warnings: np.ndarray
+    bad: int
+    max_elastic: float
+    max_speed: float
+    y_lo: np.ndarray
+    y_hi: np.ndarray
 
 
-@dataclass(frozen=True)
-class ChainIndex:
-    """The contract's MJCF names (:mod:`mjflex.names`) resolved once to array addresses."""
-
-    theta_q: int
-    theta_v: int
-    flex_q: np.ndarray
-    flex_v: np.ndarray
-    flex_stiffness: np.ndarray
-    actuator: int
-    bodies: np.ndarray  # root, seg_1..seg_N, payload
-    payload: int
-    pin: int
-    base: int
-
-    @classmethod
-    def resolve(cls, model: mujoco.MjModel, links: int) -> ChainIndex:
-        m = model
-        flex = [m.joint(names.flex_joint(i)).id for i in range(1, links + 1)]
-        theta = m.joint(names.ROOT_JOINT).id
-        return cls(
-            theta_q=int(m.jnt_qposadr[theta]), theta_v=int(m.jnt_dofadr[theta]),
-            flex_q=np.array([m.jnt_qposadr[j] for j in flex]),
-            flex_v=np.array([m.jnt_dofadr[j] for j in flex]),
-            flex_stiffness=m.jnt_stiffness[flex].copy(),
-            actuator=m.actuator(names.CYLINDER).id,
-            bodies=np.array([m.body(names.ROOT_BODY).id]
-                            + [m.body(names.segment_body(i)).id for i in range(1, links + 1)]
-                            + [m.body(names.PAYLOAD_BODY).id]),
-            payload=m.body(names.PAYLOAD_BODY).id,
-            pin=m.site(names.CYL_PIN_SITE).id, base=m.site(names.CYL_BASE_SITE).id)
+def _has(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> bool:
+    return mujoco.mj_name2id(model, kind, name) >= 0
 
 
-@jit
-def chain_deflection(qpos: np.ndarray, qvel: np.ndarray, flex_q: np.ndarray, flex_v: np.ndarray,
-                     seg: np.ndarray, proj: np.ndarray, w: np.ndarray,
-                     wd: np.ndarray) -> tuple[float, float, float, float]:
-    """Transverse deflection w and rate ẇ of the chain at its hinges and tip, normal to the root
-    segment, written into ``w``, ``wd`` (N + 1); returns (q1, q̇1) = (projᵀw, projᵀẇ), the
-    largest |hinge angle| and the largest |joint speed| (divergence checks).
-
-    Hinge j turns body j by the cumulative angle ψ_j = Σ_{i<=j} q_i; the next point lies
-    seg_j further along it: w_{j+1} = w_j + seg_j sin ψ_j, ẇ_{j+1} = ẇ_j + seg_j cos ψ_j ψ̇_j.
-    """
-    psi = 0.0
-    psid = 0.0
-    w[0] = 0.0
-    wd[0] = 0.0
-    biggest = 0.0
-    for j in range(flex_q.size):
-        q = qpos[flex_q[j]]
-        psi += q
-        psid += qvel[flex_v[j]]
-        w[j + 1] = w[j] + seg[j] * math.sin(psi)
-        wd[j + 1] = wd[j] + seg[j] * math.cos(psi) * psid
-        biggest = max(biggest, abs(q))
-    q1 = 0.0
-    q1d = 0.0
-    for j in range(w.size):
-        q1 += proj[j] * w[j]
-        q1d += proj[j] * wd[j]
-    speed = 0.0
-    for j in range(qvel.size):
-        speed = max(speed, abs(qvel[j]))
-    return q1, q1d, biggest, speed
+def _compile(model: str | Path | mujoco.MjModel | None, params: Params):
+    """(spec or None, the compiled model, its source's name, the chain's tuning or None)."""
+    if model is None:
+        tuning = tune_chain(params)
+        spec = mujoco.MjSpec.from_string(tuning.xml)
+        return spec, spec.compile(), None, tuning
+    if isinstance(model, mujoco.MjModel):
+        return None, copy.deepcopy(model), "<MjModel>", None
+    path = Path(model)
+    if not path.is_file():
+        raise ModelError(f"model {str(path)!r}: no such file")
+    try:
+        spec = mujoco.MjSpec.from_file(str(path))
+        return spec, spec.compile(), str(model), None
+    except ValueError as exc:  # MuJoCo's parse/compile errors, several lines
+        text = "; ".join(line.strip() for line in str(exc).splitlines() if line.strip())
+        raise ModelError(f"model {str(path)!r} does not compile: {text}") from None
 
 
-@jit
-def observe_chain(qpos, qvel, theta_q, theta_v, flex_q, flex_v, seg, proj, w, wd, state, cyl,
-                  actuator_length, actuator_moment, act, moment_k, root_k, root_c):
-    """The observation's values (θ, θ̇, q1, q̇1, tip deflection, P1, P2, y, T_f, spool, root
-    moment), then the largest hinge angle and joint speed: :func:`chain_deflection` and
-    T_f = F ∂y/∂θ (Eqs. 6, 19) with the moment arm MuJoCo computed for the tendon. The root
-    moment is the first elastic hinge's, k_1 ψ_1 + c_1 ψ̇_1 (the rigid root segment [0, h/2]
-    adds the shear times h/2, under 5 % for N = 10)."""
-    q1, q1d, hinge, speed = chain_deflection(qpos, qvel, flex_q, flex_v, seg, proj, w, wd)
-    p1, p2 = state[P1], state[P2]
-    force = cylinder_force(p1, p2, cyl["area_bore"], cyl["area_rod"])
-    torque = joint_torque(force, actuator_moment[moment_k])
-    # the root moment: what the first elastic hinge carries (spring and damper)
-    root = root_k * qpos[flex_q[0]] + root_c * qvel[flex_v[0]]
-    return (qpos[theta_q], qvel[theta_v], q1, q1d, w[w.size - 1], p1, p2,
-            actuator_length[act], torque, state[SPOOL], root, hinge, speed)
+def _is_chain(model: mujoco.MjModel, links: int) -> bool:
+    """Whether ``model`` is the single boom's chain of ``links`` links (its MJCF names)."""
+    joints = [names.ROOT_JOINT] + [names.flex_joint(i) for i in range(1, links + 1)]
+    bodies = [names.ROOT_BODY, names.PAYLOAD_BODY] + [names.segment_body(i)
+                                                      for i in range(1, links + 1)]
+    return (all(_has(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints)
+            and all(_has(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in bodies)
+            and model.njnt == links + 1)
 
 
-class MujocoPlant(HydraulicBook, SteppedPlant):
-    """The N-link MuJoCo chain driven by the hydraulic cylinder model.
+class MujocoPlant(HydraulicBook):
+    """The MuJoCo plant (module docstring).
 
-    ``compiled`` picks the stepper of :mod:`mjflex.plants.engine` once: ``False`` is the plain-Python
-    reference, ``True`` the compiled loop (an :class:`~mjflex.plants.engine.EngineError` where it
-    cannot run), ``None`` the compiled one where available. Both give the same trajectory to
-    round-off (tested); neither touches anything global, so plants of different parameters
-    coexist in one process and step on threads at once.
+    Parameters
+    ----------
+    params : Params, optional
+        Every parameter (default: the paper's). On a model: the defaults of every cylinder
+        parameter the model does not declare, and the control rate; the physics step is the
+        model's ``<option timestep>`` and a body ``payload`` its payload, so ``self.params``
+        carries those.
+    compiled : bool, optional
+        The compiled engine (``True``, an :class:`~mjflex.plants.engine.EngineError` where it
+        cannot run), the plain-Python reference (``False``) or the compiled one where available
+        (``None``). Both give the same trajectory bit for bit.
+    model : str, Path or mujoco.MjModel, optional
+        Any MJCF with declared cylinders (a path, or a compiled model: copied, and then its
+        stops' energy is booked only if it has their force sensors); ``None``: the single boom
+        generated from ``params``.
+    observation : {"chain", "model"}, optional
+        What a tick reports (:mod:`mjflex.plants.observe`): the single boom's modal
+        coordinate (``"chain"``), or any model's tip deflection (``"model"``); default: the
+        chain where the model has the single boom's names.
+
+    Neither path touches anything global, so plants of different parameters coexist in one
+    process and step on threads at once.
     """
 
-    name = "mujoco"
-
-    def __init__(self, params: Params, compiled: bool | None = None) -> None:
-        self.params = params
-        self.geometry = CylinderGeometry.from_params(params.boom, params.hydraulics)
-        h = params.hydraulics
-        self.tuning = tune_chain(params)
-        # the end stops: a limit constraint on the cylinder's tendon (mjflex.plants.stops)
-        stops = [StopSpec(names.CYLINDER, "tendon", names.CYLINDER, self.geometry.y_min,
-                          self.geometry.y_max, h.end_stop_stiffness, h.end_stop_damping)]
+    def __init__(self, params: Params | None = None, compiled: bool | None = None, *,
+                 model: str | Path | mujoco.MjModel | None = None,
+                 observation: str | None = None) -> None:
+        params = Params() if params is None else params
         _capture_mujoco_warnings()
-        spec = mujoco.MjSpec.from_string(self.tuning.xml)
-        self.model = m = compile_with_stops(spec, stops, self._mid_stroke(spec))
+        spec, m, self.source, self.tuning = _compile(model, params)
+        self.name = "mujoco" if model is None else "model"
+        bad = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"#{j}"
+               for j in range(m.njnt) if int(m.jnt_type[j]) not in (_HINGE, _SLIDE)]
+        if bad:
+            raise ModelError(f"joint {bad[0]!r} is a free or ball joint: the layer handles hinge "
+                             "and slide joints only")
+        if m.njnt == 0:
+            raise ModelError("the model has no joint")
+        self.cylinder_specs = declared_cylinders(m, params)
+        payload = (m.body(names.PAYLOAD_BODY).id
+                   if _has(m, mujoco.mjtObj.mjOBJ_BODY, names.PAYLOAD_BODY) else -1)
+        overrides: dict[str, Any] = {}
+        if m.opt.timestep != params.sim.timestep:
+            overrides["timestep"] = float(m.opt.timestep)
+        if payload >= 0 and m.body_mass[payload] != params.boom.payload:
+            overrides["payload"] = float(m.body_mass[payload])
+        try:
+            self.params = params.replace(**overrides) if overrides else params
+        except ParamError as exc:
+            raise ModelError(f"model timestep {m.opt.timestep:g} s: {exc}") from None
+        # the end stops: a limit constraint on each cylinder's transmission (its force sensor
+        # added where the model is compiled here)
+        self._stops = [StopSpec(c.name, c.transmission, c.target, c.y_min, c.y_max,
+                                c.hydraulics.end_stop_stiffness, c.hydraulics.end_stop_damping)
+                       for c in self.cylinder_specs]
+        if spec is not None:
+            m = compile_with_stops(spec, self._stops)
         m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+        self.model = m
         self.data = mujoco.MjData(m)
-        self.index = ChainIndex.resolve(m, params.boom.links)
-        self.cylinder = HydraulicCylinder(params.hydraulics, self.geometry)
-        self.cylinders = np.array([cylinder_record(params.hydraulics, self.geometry)],
-                                  dtype=CYLINDER_DTYPE)
-        self.cylinders["stop_constraint"] = 1.0  # the constraint is the stop, not rod_force
-        self.cylinders["stop_sensor"] = configure_stops(m, stops, self._mid_stroke(spec))
-        self.hydraulic_state = np.zeros((1, len(STATE_FIELDS)))  # (cylinder, STATE_FIELDS)
+        self.payload_body = payload
+        self._mass0 = m.body_mass.copy()
+        n = len(self.cylinder_specs)
+        self.geometry = self.cylinder_specs[0].geometry  # the first cylinder's stroke
+        self.cylinder = HydraulicCylinder(self.cylinder_specs[0].hydraulics, self.geometry)
+        self.cylinders = np.array([cylinder_record(s.hydraulics, s.geometry)
+                                   for s in self.cylinder_specs], dtype=CYLINDER_DTYPE)
+        self.cylinders["stop_constraint"] = 1.0  # the constraints are the stops
+        self.cylinders["stop_sensor"] = configure_stops(m, self._stops)
+        self.hydraulic_state = np.zeros((n, len(STATE_FIELDS)))  # (cylinder, STATE_FIELDS)
+        self.actuators = np.array([s.actuator for s in self.cylinder_specs])
+        self.hold_spools = np.zeros(n)
         self.stepper = make_stepper(compiled, m, self.data, self.cylinders,
-                                    self.hydraulic_state, np.array([self.index.actuator]))
+                                    self.hydraulic_state, self.actuators)
         self.compiled = self.stepper.compiled
-        lay = chain_layout(params.boom)
-        self._seg = np.diff(np.append(lay.hinge_x, params.boom.length))  # lever of each body
-        phi = mode_shape(np.append(lay.hinge_x, params.boom.length), params.boom.length)
-        self._proj = phi / (phi @ phi)
-        self.dt = m.opt.timestep
-        self.steps_per_tick = params.sim.steps_per_tick
-        self.hold_spool = 0.0
+        self.dt = float(m.opt.timestep)
+        self.steps_per_tick = self.params.sim.steps_per_tick
+        self._resolve_joints()
+        if observation not in (None, "chain", "model"):
+            raise ValueError(f"observation must be 'chain' or 'model', got {observation!r}")
+        chain = _is_chain(m, self.params.boom.links)
+        if observation == "chain" and not chain:
+            raise ModelError("observation 'chain' needs the single boom's joints and bodies "
+                             f"(theta, flex_1 .. flex_{self.params.boom.links}, payload)")
+        self.kind = CHAIN if (chain if observation is None else observation == "chain") else MODEL
+        self._shadow = mujoco.MjData(m)  # a model with its elastic joints straight
         self._cav = 0
+        self._end_stops = bool(np.any(self.cylinders["end_stop_stiffness"] > 0.0))
         self._bad = int(mujoco.mjtWarning.mjWARN_BADQACC)
-        self._w = np.zeros(params.boom.links + 1)
-        self._wd = np.zeros(params.boom.links + 1)
-        self._moment_k = -1  # index of ∂y/∂θ in the sparse actuator_moment (found at reset)
-        self._max_hinge = self._max_speed = 0.0
-        first = m.joint(names.flex_joint(1)).id
-        self._root_k = float(m.jnt_stiffness[first])
-        self._root_c = float(m.dof_damping[m.jnt_dofadr[first]])
-        self._end_stops = params.hydraulics.end_stop_stiffness > 0.0
         self._warning = self.data.warning[self._bad]
+        self._moment = np.zeros((m.nu, m.nv))
+        self._values: TickValues | None = None
+        self.views = self._observe_views(moment_k=0)
 
-    def _mid_stroke(self, spec: mujoco.MjSpec) -> np.ndarray:
-        """The chain straight at mid-stroke: where the stop's inverse inertia is taken (it
-        varies little over the stroke; the mass matrix does not depend on the sag)."""
-        qpos = np.zeros(len(spec.joints))
-        qpos[0] = 0.5 * (self.params.hydraulics.theta_min + self.params.hydraulics.theta_max)
-        return qpos
+    # --- what the plant is made of ----------------------------------------------------------
+    def _resolve_joints(self) -> None:
+        """The root joint (``theta``, else the first), the elastic joints (stiffness > 0) and
+        the driven ones, and their addresses."""
+        m = self.model
+        self.root_joint = (m.joint(names.ROOT_JOINT).id
+                           if _has(m, mujoco.mjtObj.mjOBJ_JOINT, names.ROOT_JOINT) else 0)
+        self._root_q = int(m.jnt_qposadr[self.root_joint])
+        self._root_v = int(m.jnt_dofadr[self.root_joint])
+        stiff = m.jnt_stiffness
+        self.elastic = np.array([j for j in range(m.njnt) if stiff[j] > 0.0], dtype=int)
+        self.driven = np.array([j for j in range(m.njnt) if stiff[j] <= 0.0], dtype=int)
+        self._eq = np.asarray(m.jnt_qposadr[self.elastic], dtype=np.int64)
+        self._ev = np.asarray(m.jnt_dofadr[self.elastic], dtype=np.int64)
+        self._dv = m.jnt_dofadr[self.driven]
+        self._k = stiff[self.elastic].copy()
+        self._qref = m.qpos_spring[self._eq].copy()
+        self._root_k = self._root_c = 0.0
+        if self.elastic.size:
+            first = int(self.elastic[0])
+            self._root_k = float(stiff[first])
+            self._root_c = float(m.dof_damping[m.jnt_dofadr[first]])
+        self._root_body = int(m.jnt_bodyid[self.root_joint])
+
+    def _observe_views(self, moment_k: int) -> ObserveViews:
+        """The :class:`~mjflex.plants.observe.ObserveViews` of this plant, ∂y/∂θ at
+        ``moment_k`` in the sparse moments (found at each reset)."""
+        m, d, s = self.model, self.data, self._shadow
+        if self.kind == CHAIN:
+            lay = chain_layout(self.params.boom)
+            points = np.append(lay.hinge_x, self.params.boom.length)
+            phi = mode_shape(points, self.params.boom.length)
+            seg, proj = np.diff(points), phi / (phi @ phi)  # each body's lever; φ1 / φᵀφ
+            w, wd = np.zeros(points.size), np.zeros(points.size)
+        else:
+            seg = proj = w = wd = NO_FLOAT
+        tip_site = m.site("tip").id if _has(m, mujoco.mjtObj.mjOBJ_SITE, "tip") else -1
+        tip_body = int(m.site_bodyid[tip_site]) if tip_site >= 0 else m.nbody - 1
+        fns = step_functions()
+        model_kind = self.kind == MODEL
+        return ObserveViews(
+            self.kind, d.qpos, d.qvel, self._root_q, self._root_v, self._eq, self._ev,
+            self._qref, self._root_k, self._root_c, d.actuator_length, d.actuator_moment,
+            int(self.actuators[0]), int(moment_k), seg, proj, w, wd,
+            np.array([fns.kinematics, fns.com_pos, fns.com_vel], dtype=np.int64),
+            address(m) if model_kind else 0, address(s) if model_kind else 0, s.qpos, s.qvel,
+            int(tip_site), tip_body, int(m.body_rootid[tip_body]), self._root_body,
+            d.site_xpos, s.site_xpos, d.xpos, s.xpos, d.xipos, s.xipos, d.xmat, d.cvel, s.cvel,
+            d.subtree_com, s.subtree_com)
+
+    def bound_views(self) -> BoundViews:
+        """The bounds of :meth:`finish_tick`'s check (:class:`BoundViews`)."""
+        lo = np.array([c.y_min for c in self.cylinder_specs])
+        hi = np.array([c.y_max for c in self.cylinder_specs])
+        stops = self.cylinders["end_stop_stiffness"] > 0.0
+        slack = np.where(stops, STOP_OVERTRAVEL * (hi - lo), 0.0)
+        return BoundViews(self.data.warning.number, self._bad, MAX_ELASTIC, MAX_SPEED,
+                          lo - slack, hi + slack)
 
     # --- state -------------------------------------------------------------------------------
     @property
+    def cylinder_names(self) -> list[str]:
+        return [s.name for s in self.cylinder_specs]
+
+    @property
+    def hold_spool(self) -> float:
+        """The first cylinder's holding spool [m] (the Plant protocol's)."""
+        return float(self.hold_spools[0])
+
+    @property
     def pressures(self) -> tuple[float, float]:
-        """(P1, P2) [Pa] of the cylinder."""
+        """(P1, P2) [Pa] of the first cylinder."""
         s = self.hydraulic_state[0]
         return float(s[P1]), float(s[P2])
 
+    def cylinder_lengths(self) -> np.ndarray:
+        """Every cylinder's length y [m] now."""
+        return self.data.actuator_length[self.actuators].copy()
+
+    def cylinder_forces(self) -> np.ndarray:
+        """Every cylinder's force along its axis [N] now (Eq. 19 + friction + stops)."""
+        d = self.data
+        return np.array([rod_force(c, s[P1], s[P2], d.actuator_length[a], d.actuator_velocity[a])
+                         for c, s, a in zip(self.cylinders, self.hydraulic_state,
+                                            self.actuators, strict=True)])
 
     def get_state(self) -> np.ndarray:
-        """(time, qpos, qvel, qacc_warmstart, hydraulic state, cavitation steps) as one vector
-        (the warm start: a run on its end stop, whose constraint MuJoCo solves iteratively from
-        it, continues bit for bit)."""
+        """(time, qpos, qvel, act, qacc_warmstart, cylinder states, holding spools, clamp
+        count) as one vector (the warm start: a run on its end stop, whose constraint MuJoCo
+        solves iteratively from it, continues bit for bit)."""
         d = self.data
-        return np.concatenate([[d.time], d.qpos, d.qvel, d.qacc_warmstart,
-                               self.hydraulic_state.ravel(), [self._cav]])
+        return np.concatenate([[d.time], d.qpos, d.qvel, d.act, d.qacc_warmstart,
+                               self.hydraulic_state.ravel(), self.hold_spools, [self._cav]])
 
     def set_state(self, state: np.ndarray) -> None:
+        """Restore a :meth:`get_state` vector (ValueError for the wrong shape)."""
         m, d = self.model, self.data
-        nh = self.hydraulic_state.size
-        expected = 1 + m.nq + 2 * m.nv + nh + 1
+        sizes = (1, m.nq, m.nv, m.na, m.nv, self.hydraulic_state.size, self.hold_spools.size, 1)
         state = np.asarray(state, dtype=float)
-        if state.shape != (expected,):
-            raise ValueError(f"state has the wrong shape; expected ({expected},) instead of "
+        if state.shape != (sum(sizes),):
+            raise ValueError(f"state has the wrong shape; expected ({sum(sizes)},) instead of "
                              f"{state.shape}")
-        d.time = state[0]
-        d.qpos[:] = state[1:1 + m.nq]
-        d.qvel[:] = state[1 + m.nq:1 + m.nq + m.nv]
-        d.qacc_warmstart[:] = state[1 + m.nq + m.nv:1 + m.nq + 2 * m.nv]
-        self.hydraulic_state.ravel()[:] = state[1 + m.nq + 2 * m.nv:-1]
-        self._cav = int(state[-1])
+        parts = np.split(state, np.cumsum(sizes)[:-1])
+        d.time = parts[0][0]
+        d.qpos[:], d.qvel[:], d.act[:], d.qacc_warmstart[:] = parts[1:5]
+        self.hydraulic_state.ravel()[:] = parts[5]
+        self.hold_spools[:] = parts[6]
+        self._cav = int(parts[7][0])
+        mujoco.mj_step1(m, d)
+        self._apply_forces()
+
+    def _apply_forces(self) -> None:
+        """Hand the mechanics every cylinder's force for the state now, as the stepper does
+        (:mod:`mjflex.plants.engine`: ctrl = F + D ẏ, biasprm[2] = −D)."""
+        d, m = self.data, self.model
+        for c, s, a in zip(self.cylinders, self.hydraulic_state, self.actuators, strict=True):
+            y, v = float(d.actuator_length[a]), float(d.actuator_velocity[a])
+            damping = rod_damping(c, y, v)
+            d.ctrl[a] = rod_force(c, s[P1], s[P2], y, v) + damping * v
+            m.actuator_biasprm[a, 2] = -damping
+
+    # --- equilibrium -------------------------------------------------------------------------
+    def _moments(self) -> np.ndarray:
+        """Dense (cylinders, nv) ∂y/∂q of the cylinders now."""
+        d = self.data
+        mujoco.mju_sparse2dense(self._moment, d.actuator_moment, d.moment_rownnz,
+                                d.moment_rowadr, d.moment_colind)
+        return self._moment[self.actuators]
+
+    def static_equilibrium(self) -> np.ndarray:
+        """From the driven joints where they are, put the elastic joints at their static sag
+        with the cylinders holding the driven ones; return the cylinder forces [N].
+
+        Fixed point of the generalised forces at rest, qfrc_smooth + Jᵀ F = 0 (J = ∂y/∂q of the
+        cylinders, qfrc_smooth with the cylinders' force off: gravity, springs, the tip force,
+        other actuators): on the driven rows F = lstsq(J_dᵀ, −qfrc_smooth_d); on the elastic
+        rows each joint moves by its spring's share, Δq_e = (J_eᵀ F + qfrc_smooth_e) / k_e.
+        Converges in a few passes as the sag is small; ModelError if the cylinders cannot hold
+        a driven joint or the chain does not settle.
+        """
+        m, d = self.model, self.data
+        d.qvel[:] = 0.0
+        d.ctrl[self.actuators] = 0.0
+        m.actuator_biasprm[self.actuators, 2] = 0.0
+        force = np.zeros(self.actuators.size)
+        delta = math.inf
+        for _ in range(100):
+            mujoco.mj_forward(m, d)
+            jac = self._moments()
+            qs = d.qfrc_smooth
+            if self._dv.size:
+                force = np.linalg.lstsq(jac[:, self._dv].T, -qs[self._dv], rcond=None)[0]
+            if not self._ev.size:
+                break
+            step = (jac[:, self._ev].T @ force + qs[self._ev]) / self._k
+            d.qpos[self._eq] += step
+            delta = float(np.max(np.abs(step)))
+            if delta < 1e-15:
+                break
+        mujoco.mj_forward(m, d)
+        if self._ev.size and not delta < 1e-12:
+            raise ModelError(f"no static equilibrium: the elastic joints still move "
+                             f"{delta:.3g} per pass (too soft for the load?)")
+        jac = self._moments()
+        residual = jac[:, self._dv].T @ force + d.qfrc_smooth[self._dv]
+        scale = 1e-9 * (1.0 + float(np.max(np.abs(d.qfrc_smooth), initial=0.0)))
+        if residual.size and np.max(np.abs(residual)) > scale:
+            j = int(self.driven[int(np.argmax(np.abs(residual)))])
+            raise ModelError(f"the cylinders cannot hold joint "
+                             f"{mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j)!r} at rest "
+                             "(no cylinder acts on it, or others pull against it)")
+        return force
+
+    def configure(self, theta0: float | None = None, *, keyframe: int | str | None = None,
+                  joints: Mapping[str, float] | None = None) -> None:
+        """Put the model's joints where :meth:`reset` starts (no equilibrium, no hydraulics)."""
+        m, d = self.model, self.data
+        m.body_mass[:] = self._mass0  # events of a previous run undone
+        if keyframe is None and m.nkey > 0:
+            keyframe = 0
+        if keyframe is None:
+            mujoco.mj_resetData(m, d)  # also clears xfrc_applied
+        else:
+            try:
+                key = m.key(keyframe).id
+            except (KeyError, IndexError, ValueError):
+                raise ModelError(f"the model has no keyframe {keyframe!r}") from None
+            mujoco.mj_resetDataKeyframe(m, d, key)
+        d.qvel[:] = 0.0
+        for jname, value in (joints or {}).items():
+            if not _has(m, mujoco.mjtObj.mjOBJ_JOINT, jname):
+                raise ModelError(f"the model has no joint {jname!r}")
+            j = m.joint(jname).id
+            if m.jnt_stiffness[j] > 0.0:
+                raise ModelError(f"joint {jname!r} is elastic (stiffness > 0): its rest "
+                                 "follows from the equilibrium")
+            d.qpos[m.jnt_qposadr[j]] = float(value)
+        if theta0 is not None:
+            if not math.isfinite(theta0):
+                raise ValueError(f"theta0 must be finite, got {theta0}")
+            d.qpos[self._root_q] = float(theta0)
+        d.qpos[self._eq] = self._qref
+
+    def check_pose(self, theta: float | None = None, what: str = "initial angle", *,
+                   keyframe: int | str | None = None,
+                   joints: Mapping[str, float] | None = None) -> None:
+        """ValueError naming the allowed range if, with the root joint at ``theta`` (others as
+        :meth:`reset` puts them, the chain straight), a cylinder is outside its stroke or too
+        near an end: on the single boom within 0.5 deg of an end stop (the range in degrees),
+        on a model within 0.5 % of its stroke (the cylinder and its stroke in m). Leaves the
+        plant to be reset."""
+        if self.geometry.l0 > 0.0 and not joints:  # the single boom: its stroke in degrees
+            if theta is not None:
+                check_in_stroke(self.geometry, theta, what)
+            return
+        m, d = self.model, self.data
+        self.configure(theta, keyframe=keyframe, joints=joints)
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         mujoco.mj_tendon(m, d)
         mujoco.mj_transmission(m, d)
-        self._apply_force()
-        mujoco.mj_step1(m, d)
+        for spec, y in zip(self.cylinder_specs, d.actuator_length[self.actuators], strict=True):
+            margin = STROKE_MARGIN_MODEL * (spec.y_max - spec.y_min)
+            if not spec.y_min + margin <= y <= spec.y_max - margin:
+                at = "" if theta is None else f" {math.degrees(theta):g} deg"
+                raise ValueError(f"{what}{at} puts {spec.name} at y = {y:.4g} m, outside its "
+                                 f"stroke {spec.y_min:.4g}-{spec.y_max:.4g} m (0.5 % inside "
+                                 "the ends)")
 
-    def _apply_force(self) -> None:
-        """Hand the mechanics the cylinder's force for the state now, as the stepper does
-        (:mod:`mjflex.plants.engine`: ctrl = F + D ẏ, biasprm[2] = −D), with the actuator length and
-        rate current in MjData."""
-        d, a, c = self.data, self.index.actuator, self.cylinders[0]
-        p1, p2 = self.pressures
-        y, v = float(d.actuator_length[a]), float(d.actuator_velocity[a])
-        damping = rod_damping(c, y, v)
-        d.ctrl[a] = rod_force(c, p1, p2, y, v) + damping * v
-        self.model.actuator_biasprm[a, 2] = -damping
-
-
-
-    # --- equilibrium ----------------------------------------------------------------------------
-    def static_equilibrium(self, theta0: float) -> float:
-        """Put the chain at rest at ``theta0`` with its static sag under gravity and the tip
-        force in ``xfrc_applied``; return the cylinder force that holds it [N].
-
-        Fixed point of θ: J_θ F = g_θ and flex i: k_i q_i = J_i F − g_i (g = gravity minus the
-        tip force's generalised forces, J = tendon Jacobian); converges in a few passes since
-        the sag is small.
-        """
-        m, d, ix = self.model, self.data, self.index
-        d.qpos[:] = 0.0
-        d.qvel[:] = 0.0
-        d.qpos[ix.theta_q] = theta0
-        force = 0.0
-        jacp = np.zeros((3, m.nv))
-        for _ in range(50):
-            mujoco.mj_forward(m, d)
-            moment = d.actuator(ix.actuator).moment
-            mujoco.mj_jacBody(m, d, jacp, None, ix.payload)
-            bias = d.qfrc_bias - jacp.T @ d.xfrc_applied[ix.payload, :3]
-            force = bias[ix.theta_v] / moment[ix.theta_v]
-            new = (moment[ix.flex_v] * force - bias[ix.flex_v]) / ix.flex_stiffness
-            delta = np.max(np.abs(new - d.qpos[ix.flex_q]))
-            d.qpos[ix.flex_q] = new
-            if delta < 1e-15:
-                break
-        mujoco.mj_forward(m, d)
-        return force
-
-    def reset(self, theta0: float) -> Observation:
-        """At rest at ``theta0`` [rad]: static sag of the chain, equilibrium pressures."""
-        check_in_stroke(self.geometry, theta0, "initial angle")
-        m, d, ix = self.model, self.data, self.index
-        m.body_mass[ix.payload] = self.params.boom.payload  # events of a previous run undone
+    def reset(self, theta0: float | None = None, *, keyframe: int | str | None = None,
+              joints: Mapping[str, float] | None = None) -> Observation:
+        """At rest: the model at ``keyframe`` (default: its first, else qpos0), the driven
+        ``joints`` (by name) and the root joint (``theta0`` [rad]) where given, the elastic
+        joints at their static sag; every cylinder at the rest state that holds its force."""
+        self.check_pose(theta0, keyframe=keyframe, joints=joints)
+        self.configure(theta0, keyframe=keyframe, joints=joints)
         _LATEST.text = None
-        mujoco.mj_resetData(m, d)  # also clears xfrc_applied
-        force = self.static_equilibrium(theta0)
-        self.hydraulic_state[0], self.hold_spool = rest_state(self.cylinders[0], force)
+        configure_stops(self.model, self._stops, self.data.qpos)  # scaled at the rest pose
+        forces = self.static_equilibrium()
+        for i, (c, f) in enumerate(zip(self.cylinders, forces, strict=True)):
+            try:
+                self.hydraulic_state[i], self.hold_spools[i] = rest_state(c, float(f))
+            except ValueError as exc:
+                if len(self.cylinders) == 1:
+                    raise
+                raise ValueError(f"cylinder {self.cylinder_specs[i].name}: {exc}") from None
+        self.stepper.spool[:] = self.hold_spools
         self._cav = 0
-        self._apply_force()
+        m, d = self.model, self.data
+        d.time = 0.0
+        self._apply_forces()
         mujoco.mj_step1(m, d)
-        row = slice(d.moment_rowadr[ix.actuator],
-                    d.moment_rowadr[ix.actuator] + d.moment_rownnz[ix.actuator])
-        self._moment_k = int(d.moment_rowadr[ix.actuator]
-                             + np.flatnonzero(d.moment_colind[row] == ix.theta_v)[0])
+        a = int(self.actuators[0])
+        row = slice(d.moment_rowadr[a], d.moment_rowadr[a] + d.moment_rownnz[a])
+        hit = np.flatnonzero(d.moment_colind[row] == self._root_v)
+        moment_k = int(d.moment_rowadr[a] + hit[0]) if hit.size else -1
+        if moment_k < 0:
+            raise ModelError(f"cylinder {self.cylinder_specs[0].name} does not move the root "
+                             "joint at rest (no moment on it)")
+        self.views = self._observe_views(moment_k)
         return self.observe()
 
     # --- events ------------------------------------------------------------------------------
     def set_payload(self, mass: float) -> None:
-        """The payload becomes ``mass`` [kg] from now on (a point mass at the tip; MuJoCo
-        rebuilds the composite inertia from body_mass every step). Velocities are kept: the
-        load is picked up or dropped at the tip's own velocity."""
+        """The body ``payload`` becomes ``mass`` [kg] from now on (a point mass at the tip;
+        MuJoCo rebuilds the composite inertia from body_mass every step). Velocities are kept:
+        the load is picked up or dropped at the tip's own velocity. ValueError without one."""
+        if self.payload_body < 0:
+            raise ValueError("the model has no body named 'payload'")
         if not (mass >= 0.0 and math.isfinite(mass)):
             raise ValueError(f"payload must be >= 0 kg, got {mass}")
-        self.model.body_mass[self.index.payload] = mass
+        self.model.body_mass[self.payload_body] = mass
 
     def set_tip_force(self, fx: float, fz: float) -> None:
-        """A force (fx, fz) [N], world x and z, on the payload body from now on."""
-        self.data.xfrc_applied[self.index.payload, :3] = (fx, 0.0, fz)
+        """A force (fx, fz) [N], world x and z, on the body ``payload`` from now on."""
+        if self.payload_body < 0:
+            raise ValueError("the model has no body named 'payload'")
+        self.data.xfrc_applied[self.payload_body, :3] = (fx, 0.0, fz)
 
-    # --- stepping (advance and command: interface.SteppedPlant) --------------------------------
+    # --- stepping ----------------------------------------------------------------------------
+    def advance(self, spool: float | Sequence[float]) -> Observation:
+        """Hold ``spool`` for one control tick (:meth:`command`); the observation at its end."""
+        self.command(spool)
+        return self.finish_tick(self.stepper.steps(self.steps_per_tick, self.stepper.spool))
+
+    def command(self, spool: float | Sequence[float]) -> None:
+        """The spools the next tick holds [m]: one per cylinder, or one number for the first
+        cylinder with the others at their holding spool."""
+        s = np.asarray(spool, dtype=float)
+        held = self.stepper.spool
+        if s.ndim == 0:
+            held[0] = s
+            held[1:] = self.hold_spools[1:]
+        elif s.shape == held.shape:
+            held[:] = s
+        else:
+            raise ValueError(f"spool must be one number or {held.size} (one per cylinder: "
+                             f"{', '.join(self.cylinder_names)}), got shape {s.shape}")
+        if not np.all(np.isfinite(held)):
+            raise ValueError(f"spool must be finite, got {spool!r}")
+
     def finish_tick(self, clamped: int) -> Observation:
         """Book a tick the stepper has run (``clamped`` steps at the clamp); observe, check."""
         self._cav += clamped
@@ -348,67 +576,107 @@ class MujocoPlant(HydraulicBook, SteppedPlant):
         self._check(obs)
         return obs
 
-    def _check(self, obs: Observation) -> None:
-        # Beyond these bounds the chain is no longer a boom: stop the run (MuJoCo's own
-        # warnings are named too).
-        diverged = (not self._max_hinge <= _MAX_HINGE_ANGLE or not self._max_speed <= _MAX_SPEED
-                    or self._warning.number > 0)
-        # this thread's newest warning since the reset (a run steps on its own thread), else
-        # the process's newest (lockstep batches step on numba's worker threads)
-        latest = getattr(_LATEST, "text", None) or (_MUJOCO_WARNINGS[-1] if _MUJOCO_WARNINGS
-                                                    else None)
-        note = f" (MuJoCo: {latest})" if diverged and latest else ""
-        check_run(obs, self.geometry, diverged, note, self._end_stops)
-
-    def loop_views(self) -> tuple:
-        """What the compiled tick loop (:func:`mjflex.plants.tick_loop.run_ticks`) reads and writes of
-        this plant after a reset, in its argument order: the engine's step arguments
-        (:class:`~mjflex.plants.engine.CompiledStepper`), :func:`observe_chain`'s, the divergence
-        and stroke bounds of :meth:`_check` (the loop stops at a tick that might fail them, and
-        :meth:`finish_tick` decides), and the frame sources of :meth:`boom_geometry`."""
-        st = self.stepper
-        if not st.compiled:
-            raise ValueError("loop_views needs the compiled stepper")
-        d, ix, g = self.data, self.index, self.geometry
-        slack = STOP_OVERTRAVEL * (g.y_max - g.y_min) if self._end_stops else 0.0
-        return (*st._args, st.spool, *st._views, self.steps_per_tick,
-                d.qpos, d.qvel, ix.theta_q, ix.theta_v, ix.flex_q, ix.flex_v, self._seg,
-                self._proj, self._w, self._wd, d.actuator_moment, self._moment_k, self._root_k,
-                self._root_c,
-                d.warning.number, self._bad, _MAX_HINGE_ANGLE, _MAX_SPEED, g.y_min - slack,
-                g.y_max + slack,
-                d.xpos, d.site_xpos, ix.bodies, ix.pin, ix.base)
-
-    # --- observation --------------------------------------------------------------------------
-    def deflection(self) -> tuple[np.ndarray, np.ndarray]:
-        """Transverse deflection w and rate ẇ at the hinges and the tip, normal to the root."""
-        d, ix = self.data, self.index
-        chain_deflection(d.qpos, d.qvel, ix.flex_q, ix.flex_v, self._seg, self._proj, self._w,
-                         self._wd)
-        return self._w, self._wd
-
-    def boom_geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Body origins (pivot, hinges, tip), pin and base in world coordinates."""
-        d, ix = self.data, self.index
-        return d.xpos[ix.bodies].copy(), d.site_xpos[ix.pin].copy(), d.site_xpos[ix.base].copy()
-
-    def observe(self) -> Observation:
-        d, ix = self.data, self.index
-        return self._observation(observe_chain(
-            d.qpos, d.qvel, ix.theta_q, ix.theta_v, ix.flex_q, ix.flex_v, self._seg,
-            self._proj, self._w, self._wd, self.hydraulic_state[0], self.cylinders[0],
-            d.actuator_length, d.actuator_moment, ix.actuator, self._moment_k, self._root_k,
-            self._root_c))
-
-    def finish_observed(self, clamped: int, values: np.ndarray) -> Observation:
-        """:meth:`finish_tick` for a tick whose :func:`observe_chain` values were computed
-        with its physics (:func:`mjflex.plants.tick_loop.step_observe_batch`)."""
+    def finish_observed(self, clamped: int, values: Any) -> Observation:
+        """:meth:`finish_tick` for a tick whose :func:`~mjflex.plants.observe.observe` values
+        (a :class:`~mjflex.plants.observe.TickValues`, or its 13 numbers in a row) were computed
+        with its physics (a batch: :mod:`mjflex.plants.tick_loop`)."""
         self._cav += clamped
-        obs = self._observation(values.tolist())
+        if not isinstance(values, TickValues):
+            values = TickValues(*(float(x) for x in values[:13]))
+        obs = self._observation(values)
         self._check(obs)
         return obs
 
-    def _observation(self, values) -> Observation:
-        """The Observation of :func:`observe_chain`'s values (the divergence measures kept)."""
-        self._max_hinge, self._max_speed = values[11], values[12]
-        return Observation(float(self.data.time), *values[:11])
+    def _check(self, obs: Observation) -> None:
+        # Beyond these bounds the boom is no longer a boom: stop the run (MuJoCo's own warnings
+        # are named too: this thread's newest since the reset, else the process's newest, as
+        # lockstep batches step on numba's worker threads)
+        v = self._values
+        diverged = (not v.elastic <= MAX_ELASTIC or not v.speed <= MAX_SPEED
+                    or self._warning.number > 0)
+        latest = getattr(_LATEST, "text", None) or (_MUJOCO_WARNINGS[-1] if _MUJOCO_WARNINGS
+                                                    else None)
+        note = f" (MuJoCo: {latest})" if diverged and latest else ""
+        ys = self.data.actuator_length[self.actuators]
+        for i, spec in enumerate(self.cylinder_specs):
+            y = float(ys[i])
+            if i > 0 and spec.y_min <= y <= spec.y_max:
+                continue  # the first cylinder's check covers divergence and finiteness
+            stops = bool(self.cylinders[i]["end_stop_stiffness"] > 0.0)
+            try:
+                check_run(obs._replace(y=y), spec.geometry, diverged, note, stops)
+            except SimulationError as exc:
+                if diverged or not math.isfinite(sum(obs)) or len(self.cylinder_specs) == 1:
+                    raise
+                raise type(exc)(f"{spec.name}: {exc}") from None
+
+    # --- observation -------------------------------------------------------------------------
+    def observe(self) -> Observation:
+        """What the plant reports now (:func:`~mjflex.plants.observe.observe`)."""
+        return self._observation(observe(self.views, self.hydraulic_state[0],
+                                         self.cylinders[0]))
+
+    def _observation(self, values: TickValues) -> Observation:
+        """The Observation of :func:`~mjflex.plants.observe.observe`'s values (the divergence
+        measures kept for the check)."""
+        self._values = values
+        return Observation(float(self.data.time), *(float(x) for x in values[:11]))
+
+    def frame_views(self) -> FrameViews:
+        """Where the boom's frames are read (:class:`~mjflex.plants.tick_loop.FrameViews`): the
+        single boom's pivot, hinges and tip; a model's every body origin in tree order, then the
+        tip; the first cylinder's pin and base (a tendon's last and first site; a slide joint:
+        its body and its anchor)."""
+        m, d = self.model, self.data
+        if self.kind == CHAIN:
+            links = self.params.boom.links
+            line = ([m.body(names.ROOT_BODY).id]
+                    + [m.body(names.segment_body(i)).id for i in range(1, links + 1)]
+                    + [m.body(names.PAYLOAD_BODY).id])
+            kinds = [BODY] * len(line)
+            pin = (SITE, m.site(names.CYL_PIN_SITE).id)
+            base = (SITE, m.site(names.CYL_BASE_SITE).id)
+        else:
+            v = self.views
+            line, kinds = list(range(1, m.nbody)), [BODY] * (m.nbody - 1)
+            line.append(v.tip_site if v.tip_site >= 0 else v.tip_body)
+            kinds.append(SITE if v.tip_site >= 0 else BODY)
+            spec = self.cylinder_specs[0]
+            pin = base = (-1, 0)
+            if spec.transmission == "tendon":
+                t = m.tendon(spec.target).id
+                adr, num = m.tendon_adr[t], m.tendon_num[t]
+                if all(int(m.wrap_type[adr + k]) == int(mujoco.mjtWrap.mjWRAP_SITE)
+                       for k in (0, num - 1)):
+                    pin = (SITE, int(m.wrap_objid[adr + num - 1]))
+                    base = (SITE, int(m.wrap_objid[adr]))
+            else:
+                j = m.joint(spec.target).id
+                pin, base = (BODY, int(m.jnt_bodyid[j])), (ANCHOR, j)
+        return FrameViews(d.site_xpos, d.xpos, d.xanchor, np.array(kinds, dtype=np.int64),
+                          np.array(line, dtype=np.int64), pin[0], pin[1], base[0], base[1])
+
+    def boom_geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For drawing, in world coordinates: the boom's centre line (K, 3), the first
+        cylinder's pin and base (3,) each (:meth:`frame_views`)."""
+        f = self.frame_views()
+        boom, pin, base = np.zeros((f.line_id.size, 3)), np.zeros(3), np.zeros(3)
+        draw_frame(f, boom, pin, base)
+        return boom, pin, base
+
+    def tip_deflection(self) -> tuple[float, float]:
+        """(w, ẇ) now: the tip deflection and its rate [m, m/s]."""
+        values = observe(self.views, self.hydraulic_state[0], self.cylinders[0])
+        return float(values.tip_deflection), float(values.q1_dot if self.kind == MODEL else
+                                                   self.views.wd[-1])
+
+    def cylinder_force(self) -> float:
+        """The first cylinder's hydraulic force P1 A_bore − P2 A_rod [N] now (Eq. 19)."""
+        c = self.cylinders[0]
+        p1, p2 = self.pressures
+        return float(cylinder_force(p1, p2, c["area_bore"], c["area_rod"]))
+
+    @property
+    def spool(self) -> float:
+        """The first cylinder's actual spool position [m] now."""
+        return float(self.hydraulic_state[0, SPOOL])
