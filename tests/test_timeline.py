@@ -159,8 +159,8 @@ def test_after_a_payload_change_the_holding_torque_is_the_new_weight_moment(payl
     plant = MujocoPlant(Params())
     plant.reset(theta)
     plant.set_payload(payload)
-    force = plant.static_equilibrium(theta)
-    torque = force * plant.data.actuator_moment[plant._moment_k]  # F ∂y/∂θ at rest
+    force = plant.static_equilibrium()[0]  # at rest where the reset put θ, the new payload
+    torque = force * plant.data.actuator_moment[plant.views.moment_k]  # F ∂y/∂θ at rest
     boom = Params().replace(payload=payload).boom
     w_tip, w_int = _beam_sag(boom, theta)
     mu, length, g = boom.mass / boom.length, boom.length, boom.gravity
@@ -184,7 +184,7 @@ def test_a_held_tip_force_changes_the_static_sag_by_beam_theory(force):
     plant = MujocoPlant(Params())
     before = plant.reset(theta).tip_deflection
     plant.set_tip_force(*force)
-    plant.static_equilibrium(theta)
+    plant.static_equilibrium()
     after = plant.observe().tip_deflection
     normal = -force[0] * math.sin(theta) + force[1] * math.cos(theta)
     b = Params().boom

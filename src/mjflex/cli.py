@@ -631,7 +631,7 @@ def _simulate_model(args: argparse.Namespace) -> int:
 def _model_angle_range(plant: Any) -> tuple[float, float | None, float | None]:
     """``(start, low, high)`` [rad] of a model's root joint: where its first keyframe puts it, and
     the ends of the interval around it over which every cylinder stays within its stroke
-    (:meth:`~mjflex.model_plant.ModelPlant.check_pose`; ``None``: no end within a turn).
+    (:meth:`~mjflex.plants.mujoco_plant.MujocoPlant.check_pose`; ``None``: no end within a turn).
 
     A cylinder's length is periodic in the angle and symmetric about its line: a check of the
     lengths alone passes poses a turn away or mirrored (200 deg on the knuckle boom, whose boom
@@ -678,10 +678,11 @@ def _check_model_angles(args: argparse.Namespace, params: Params) -> None:
         ("--theta-final", "target angle", args.theta_final)) if value is not None]
     if not given:
         return
-    from mjflex.model_plant import ModelError, ModelPlant
+    from mjflex.plants.cylinders import ModelError
+    from mjflex.plants.mujoco_plant import MujocoPlant
 
     try:
-        plant = ModelPlant(args.model, params)
+        plant = MujocoPlant(params, model=args.model)
         start, low, high = _model_angle_range(plant)
     except (ModelError, ValueError):
         return  # the model itself is refused by run_model, with its reason
