@@ -117,3 +117,33 @@ def test_a_grid_axis_given_twice_is_refused():
 
     with pytest.raises(ParamError, match="given twice"):
         parse_grid(["payload=0,100", "payload=200"])
+
+
+KNUCKLE_DATA = Path(__file__).parent / "data" / "knuckle_reference.npz"
+KNUCKLE_RTOL = 5e-9  # an open loop, as openloop_mujoco's: ~10x the 4.1e-10 an ulp of EI gives
+
+
+@pytest.mark.reference
+def test_the_knuckle_booms_open_loop_is_unchanged_by_the_one_plant():
+    """The knuckle boom's open-loop valve step, saved before the single boom and the any-model
+    plant became one plant (benchmarks/make_reference.py --knuckle), run now in the compiled
+    tick loop: within the open loop's cross-machine spread (measured here: 1.4e-16 on q1_dot,
+    0 elsewhere); and the Python ticks of the plain-Python reference stepper give the same
+    run in this process to 1e-9."""
+    import math
+
+    from mjflex.knuckle import MODEL_PATH
+    from mjflex.model_sim import run_model
+
+    ref = np.load(KNUCKLE_DATA)
+    fast = run_model(MODEL_PATH, theta_final=math.radians(45.0), duration=1.5).trajectory
+    slow = run_model(MODEL_PATH, theta_final=math.radians(45.0), duration=1.5,
+                     compiled=False).trajectory
+    assert fast.meta["tick_loop"] and not slow.meta["tick_loop"]
+    for sig in ref.files:
+        want = ref[sig]
+        scale = np.max(np.abs(want))
+        np.testing.assert_allclose(getattr(fast, sig), want, rtol=0, atol=KNUCKLE_RTOL * scale,
+                                   err_msg=sig)
+        np.testing.assert_allclose(getattr(slow, sig), getattr(fast, sig), rtol=0,
+                                   atol=1e-9 * scale, err_msg=sig)

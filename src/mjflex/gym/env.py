@@ -464,7 +464,7 @@ class FlexBoomEnv(gymnasium.Env):
             state["_plant_state"] = {
                 "params": plant.params, "state": plant.get_state(), "physics": physics,
                 "payload": float(m.body_mass[plant.payload_body]),
-                "hold_spool": plant.hold_spool, "spool": plant.stepper.spool.copy()}
+                "spool": plant.stepper.spool.copy()}  # the holding spools: in the plant's state
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
@@ -485,7 +485,6 @@ class FlexBoomEnv(gymnasium.Env):
         plant.set_state(saved["state"])
         mujoco.mj_setState(plant.model, plant.data, saved["physics"],
                            int(mujoco.mjtState.mjSTATE_INTEGRATION))
-        plant.hold_spool = saved["hold_spool"]
         plant.stepper.spool[:] = saved["spool"]
         self._stop_time = plant.hydraulic_state[:, STOP_TIME]
 

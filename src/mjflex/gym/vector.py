@@ -322,5 +322,5 @@ class FlexBoomVectorEnv(VectorEnv):
         return tuple(env.render() for env in self.envs)
 
     def close_extras(self, **kwargs: Any) -> None:
-        for env in self.envs:
+        for env in getattr(self, "envs", ()):  # none when __init__ refused its configuration
             env.close()
