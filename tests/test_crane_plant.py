@@ -8,8 +8,8 @@ import pytest
 from helpers import HeldValve, assert_within_stop_compliance
 
 from mjflex.hydraulics.sizing import min_move_time
-from mjflex.plants.mujoco_plant import MujocoPlant
 from mjflex.params import Params
+from mjflex.plants.mujoco_plant import MujocoPlant
 from mjflex.presets import preset_params
 from mjflex.rollout import rollout
 

@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 
 from mjflex.cli import main
-from mjflex.plants.engine import book_stops, stop_slopes
 from mjflex.hydraulics import CylinderGeometry
 from mjflex.hydraulics.end_stop import STOP_TRAVEL, stop_impedance, stop_penetration
 from mjflex.hydraulics.stepper import CYLINDER_DTYPE, STATE_FIELDS, STOP_ENERGY
 from mjflex.params import Params
-from mjflex.simulate import RunSpec, run
+from mjflex.plants.engine import book_stops, stop_slopes
 from mjflex.plants.stops import StopSpec, compile_with_stops
+from mjflex.simulate import RunSpec, run
 
 DEG = math.radians
 SLIDE = """<mujoco><option timestep="1e-4" gravity="0 0 0" integrator="implicitfast"/>

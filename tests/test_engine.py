@@ -13,10 +13,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjflex.plants import engine
 from mjflex.controllers import OpenLoopStep
-from mjflex.plants.mujoco_plant import MujocoPlant
 from mjflex.params import Params
+from mjflex.plants import engine
+from mjflex.plants.mujoco_plant import MujocoPlant
 from mjflex.rollout import rollout
 from mjflex.simulate import RunSpec, run
 

@@ -1,5 +1,5 @@
-"""The hydraulic layer on any model (mjflex.plants.mujoco_plant with model=, mjflex.plants.cylinders,
-mjflex.model_sim, simulate --model)."""
+"""The hydraulic layer on any model (mjflex.plants.mujoco_plant with model=,
+mjflex.plants.cylinders, mjflex.model_sim, simulate --model)."""
 
 import json
 import math
@@ -8,15 +8,15 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjflex.plants import engine
 from mjflex.cli import main
 from mjflex.hydraulics import CylinderGeometry
 from mjflex.hydraulics.stepper import P1, P2
 from mjflex.knuckle import MODEL_PATH
 from mjflex.mjcf import tune_chain
+from mjflex.params import Params
+from mjflex.plants import engine
 from mjflex.plants.cylinders import ModelError, declared_cylinders, load_mjcf
 from mjflex.plants.mujoco_plant import MujocoPlant, mujoco_warnings
-from mjflex.params import Params
 
 KNUCKLE = str(MODEL_PATH)
 needs_engine = pytest.mark.skipif(not engine.available(), reason="compiled engine unavailable")
@@ -132,7 +132,8 @@ def _drive(plant, ticks, k0=0):
 def test_compiled_equals_python_bit_for_bit():
     # both cylinders moving, different spools: the compiled tick loop and the plain-Python
     # reference step the same physics (engine docstring) -> identical states
-    fast, ref = MujocoPlant(compiled=True, model=KNUCKLE), MujocoPlant(compiled=False, model=KNUCKLE)
+    fast = MujocoPlant(compiled=True, model=KNUCKLE)
+    ref = MujocoPlant(compiled=False, model=KNUCKLE)
     assert fast.compiled and not ref.compiled
     fast.reset(), ref.reset()
     a, b = _drive(fast, 200), _drive(ref, 200)

@@ -14,11 +14,11 @@ import math
 import numpy as np
 import pytest
 
-from mjflex.plants.engine import available
 from mjflex.params import Params
+from mjflex.plants.engine import available
+from mjflex.plants.sensors import SensorModel
 from mjflex.presets import preset_params
 from mjflex.rollout import rollout_many
-from mjflex.plants.sensors import SensorModel
 from mjflex.simulate import RunSpec, _task, run
 from mjflex.timeline import Move, PayloadChange, Timeline, TipForce
 

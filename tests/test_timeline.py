@@ -7,8 +7,8 @@ import pytest
 
 from mjflex.cli import main
 from mjflex.metrics import HOLD_BAND, run_status, segment_metrics
-from mjflex.plants.mujoco_plant import MujocoPlant
 from mjflex.params import Params
+from mjflex.plants.mujoco_plant import MujocoPlant
 from mjflex.simulate import RunSpec, run
 from mjflex.timeline import (
     Move,

@@ -194,7 +194,7 @@ def model_xml(params: Params, *, stiffness_scale: float | np.ndarray, damping_co
         "  <actuator>",
         "    <!-- force along the cylinder, + extends: ctrl + biasprm[2] * velocity, both set",
         "         every step from the chamber model (biasprm[2] = minus the friction's and the",
-        "         stops' velocity slope, taken implicitly by implicitfast; mjflex.plants.engine) -->",
+        "         stops' velocity slope, implicit in implicitfast; mjflex.plants.engine) -->",
         '    <general name="cylinder" tendon="cylinder" gainprm="1" biastype="affine" '
         'biasprm="0 0 0"/>',
         "  </actuator>",

@@ -1,12 +1,12 @@
 """One run on any declared model: ``mjflex simulate --model PATH --controller open-loop``.
 
 The open-loop valve step of the single boom (Fig. 4: the valve opened at t = 0, closed when θ
-reaches θ_final) on a :class:`~mjflex.plants.mujoco_plant.MujocoPlant` on a model: the **first** cylinder (in
-declaration order) opens toward the target of the **root joint**; every other cylinder holds its
-rest (its leakage-balanced holding spool, so it keeps its joint where the reset put it, up to the
-oil's compliance). The default opening is the single boom's rule (:func:`step_spool`, the target
-in about ``travel_time``) with the cylinder's own areas, supply and valve, and the stroke change
-the model's own kinematics give; it is clipped to the spool's travel.
+reaches θ_final) on a :class:`~mjflex.plants.mujoco_plant.MujocoPlant` on a model: the **first**
+cylinder (in declaration order) opens toward the target of the **root joint**; every other cylinder
+holds its rest (its leakage-balanced holding spool, so it keeps its joint where the reset put it, up
+to the oil's compliance). The default opening is the single boom's rule (:func:`step_spool`, the
+target in about ``travel_time``) with the cylinder's own areas, supply and valve, and the stroke
+change the model's own kinematics give; it is clipped to the spool's travel.
 
 The run goes through :func:`mjflex.rollout.rollout_many` and :func:`mjflex.metrics.
 compute_metrics`, so its trajectory, CSV and JSON are those of ``simulate`` (``params.plant`` is

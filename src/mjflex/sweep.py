@@ -2,11 +2,11 @@
 process, a local process pool or a Dask cluster, results in input order.
 
 The default engine (``local``) runs the points on threads in this process: the compiled tick loop
-(:mod:`mjflex.plants.tick_loop`) releases the GIL and no plant shares state with another, so one process
-uses every core without paying each worker's imports (points whose controller has no compiled law
-run in lockstep batches instead, their physics on all cores). Without the compiled engine it
-falls back to a process pool (``process``, also the choice for points that spend most of their
-time in Python). A Dask worker runs its points on its threads the same way.
+(:mod:`mjflex.plants.tick_loop`) releases the GIL and no plant shares state with another, so one
+process uses every core without paying each worker's imports (points whose controller has no
+compiled law run in lockstep batches instead, their physics on all cores). Without the compiled
+engine it falls back to a process pool (``process``, also the choice for points that spend most of
+their time in Python). A Dask worker runs its points on its threads the same way.
 
 A point that raises is reported (``failed: true`` and the error) without losing the others; on
 Dask a point whose worker dies is retried once on another worker, then reported as failed.

@@ -28,11 +28,11 @@ LAW_CRANE = 2  # mjflex.controllers.crane.crane_tick
 
 
 class LawPack(NamedTuple):
-    """A controller's law as the compiled tick loop (:mod:`mjflex.plants.tick_loop`) runs it: which law
-    (``kind``), its records and its live memory. The arrays are the controller's own (the loop
-    updates them in place), so the Python call and the compiled loop can take turns tick by
-    tick. What a law does not use is ``None`` (the loop passes placeholders of the same types:
-    every law shares one compiled signature).
+    """A controller's law as the compiled tick loop (:mod:`mjflex.plants.tick_loop`) runs it:
+    which law (``kind``), its records and its live memory. The arrays are the controller's own (the
+    loop updates them in place), so the Python call and the compiled loop can take turns tick by
+    tick. What a law does not use is ``None`` (the loop passes placeholders of the same types: every
+    law shares one compiled signature).
 
     - ``arm``, ``design``, ``cyl``, ``built``: packed records (the nominal arm, the law's design,
       the nominal cylinder, the cylinder as built);

@@ -5,11 +5,11 @@ Observation (a ``Box`` of ``config.dtype``, default float64, SI units)::
     [θ, w, P1, P2, θ_target]     rad, m, Pa, Pa, rad
 
 θ, the tip deflection w and the chamber pressures are what the crane's sensors read
-(:class:`~mjflex.plants.sensors.SensorModel`: the preset's noise and quantisation; none on ``paper``),
-θ_target is the target in force at this tick (a scenario's moves change it). Bounds: θ and
-θ_target in [0, π] rad (the stroke, 15°-90° by default, with its end stops lies well inside),
-w in ±boom length, P1 and P2 in ±1e10 Pa (far beyond any pressure of a run that does not
-diverge; the cavitation clamp keeps them at or above tank pressure by default).
+(:class:`~mjflex.plants.sensors.SensorModel`: the preset's noise and quantisation; none on
+``paper``), θ_target is the target in force at this tick (a scenario's moves change it). Bounds: θ
+and θ_target in [0, π] rad (the stroke, 15°-90° by default, with its end stops lies well inside), w
+in ±boom length, P1 and P2 in ±1e10 Pa (far beyond any pressure of a run that does not diverge; the
+cavitation clamp keeps them at or above tank pressure by default).
 
 Action: ``[u]`` (shape (1,)), u in [-1, 1], the spool command u·spool_max held over the tick
 (zero-order hold). A finite u outside [-1, 1] is clipped to it (the valve's travel); a scalar,
@@ -66,9 +66,9 @@ from mjflex.hydraulics.stepper import STOP_TIME
 from mjflex.interface import Observation, SimulationError, StrokeError, check_in_stroke
 from mjflex.params import ParamError, Params
 from mjflex.plants import make_plant
+from mjflex.plants.sensors import SensorModel
 from mjflex.presets import preset_params
 from mjflex.rollout import SIGNALS, Schedule, Trajectory
-from mjflex.plants.sensors import SensorModel
 from mjflex.table1 import BETA_RANGE, PAYLOAD_RANGE
 from mjflex.timeline import Move, Scenario, ScenarioError, Timeline, load_scenario, single_move
 
@@ -97,8 +97,8 @@ class FlexBoomConfig:
     their ticks, events the plant), ``randomize`` (payload and β_e uniform over Table 1's ranges,
     :mod:`mjflex.table1`, drawn from the env's RNG each reset). Reward weights (module
     docstring): ``w_theta`` [1/rad²], ``w_vibration`` [s²/m²], ``w_effort`` [-]. ``dtype`` of
-    both spaces, ``compiled`` (the plant's engine, :class:`~mjflex.plants.mujoco_plant.MujocoPlant`),
-    ``render_size`` (height, width) [px]."""
+    both spaces, ``compiled`` (the plant's engine,
+    :class:`~mjflex.plants.mujoco_plant.MujocoPlant`), ``render_size`` (height, width) [px]."""
 
     preset: str | None = None
     payload: float | None = None

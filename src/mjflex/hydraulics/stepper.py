@@ -1,7 +1,7 @@
 """One physics step of a hydraulic cylinder: the one chamber stepper every path calls.
 
-The MuJoCo plant's plain-Python loop, its compiled tick loop (:mod:`mjflex.plants.engine`) and the tests
-all step a cylinder through :func:`cylinder_step`, so the physics has one home. A cylinder is
+The MuJoCo plant's plain-Python loop, its compiled tick loop (:mod:`mjflex.plants.engine`) and the
+tests all step a cylinder through :func:`cylinder_step`, so the physics has one home. A cylinder is
 described by one record of :data:`CYLINDER_DTYPE` (a named, structured numpy record: compiled code
 reads it by field name, no positional packs) and its state by a float64 vector indexed by
 :data:`STATE_FIELDS`.
