@@ -2,11 +2,11 @@
 process, a local process pool or a Dask cluster, results in input order.
 
 The default engine (``local``) runs the points on threads in this process: the compiled tick loop
-(:mod:`mjflex.tick_loop`) releases the GIL and no plant shares state with another, so one process
-uses every core without paying each worker's imports (points whose controller has no compiled law
-run in lockstep batches instead, their physics on all cores). Without the compiled engine it
-falls back to a process pool (``process``, also the choice for points that spend most of their
-time in Python). A Dask worker runs its points on its threads the same way.
+(:mod:`mjflex.plants.tick_loop`) releases the GIL and no plant shares state with another, so one
+process uses every core without paying each worker's imports (points whose controller has no
+compiled law run in lockstep batches instead, their physics on all cores). Without the compiled
+engine it falls back to a process pool (``process``, also the choice for points that spend most of
+their time in Python). A Dask worker runs its points on its threads the same way.
 
 A point that raises is reported (``failed: true`` and the error) without losing the others; on
 Dask a point whose worker dies is retried once on another worker, then reported as failed.
@@ -230,7 +230,7 @@ def run_many(specs: Iterable[RunSpec], workers: int = 1,
             if on_result:
                 on_result(i, results[i])
         return results
-    from mjflex.engine import available
+    from mjflex.plants.engine import available
 
     in_process = engine == "local" and available()
     if in_process and fn in (run_one_record, run_guarded):
@@ -268,10 +268,10 @@ def run_many(specs: Iterable[RunSpec], workers: int = 1,
 def _worker_setup() -> None:
     """A pool process: Ctrl-C and SIGTERM are the parent's to handle (it ends the workers with
     SIGKILL once it has kept what finished); MuJoCo's warnings go to the sink of
-    :func:`mjflex.mujoco_plant.mujoco_warnings`, not to stderr and MUJOCO_LOG.TXT."""
+    :func:`mjflex.plants.mujoco_plant.mujoco_warnings`, not to stderr and MUJOCO_LOG.TXT."""
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, signal.SIG_IGN)
-    from mjflex.mujoco_plant import _capture_mujoco_warnings
+    from mjflex.plants.mujoco_plant import _capture_mujoco_warnings
 
     _capture_mujoco_warnings()
 
@@ -281,7 +281,7 @@ def _captured(fn: Callable[[RunSpec], Any], spec: RunSpec) -> Any:
     captured: a record gets them as ``warnings`` (when there are any), none reaches stderr."""
     import warnings
 
-    from mjflex.mujoco_plant import mujoco_warnings
+    from mjflex.plants.mujoco_plant import mujoco_warnings
 
     before = len(mujoco_warnings())
     with warnings.catch_warnings(record=True) as caught:

@@ -5,11 +5,11 @@ Observation (a ``Box`` of ``config.dtype``, default float64, SI units)::
     [θ, w, P1, P2, θ_target]     rad, m, Pa, Pa, rad
 
 θ, the tip deflection w and the chamber pressures are what the crane's sensors read
-(:class:`~mjflex.sensors.SensorModel`: the preset's noise and quantisation; none on ``paper``),
-θ_target is the target in force at this tick (a scenario's moves change it). Bounds: θ and
-θ_target in [0, π] rad (the stroke, 15°-90° by default, with its end stops lies well inside),
-w in ±boom length, P1 and P2 in ±1e10 Pa (far beyond any pressure of a run that does not
-diverge; the cavitation clamp keeps them at or above tank pressure by default).
+(:class:`~mjflex.plants.sensors.SensorModel`: the preset's noise and quantisation; none on
+``paper``), θ_target is the target in force at this tick (a scenario's moves change it). Bounds: θ
+and θ_target in [0, π] rad (the stroke, 15°-90° by default, with its end stops lies well inside), w
+in ±boom length, P1 and P2 in ±1e10 Pa (far beyond any pressure of a run that does not diverge; the
+cavitation clamp keeps them at or above tank pressure by default).
 
 Action: ``[u]`` (shape (1,)), u in [-1, 1], the spool command u·spool_max held over the tick
 (zero-order hold). A finite u outside [-1, 1] is clipped to it (the valve's travel); a scalar,
@@ -65,10 +65,10 @@ from mjflex.gym._gl import RenderError, make_renderer
 from mjflex.hydraulics.stepper import STOP_TIME
 from mjflex.interface import Observation, SimulationError, StrokeError, check_in_stroke
 from mjflex.params import ParamError, Params
-from mjflex.plant import make_plant
+from mjflex.plants import make_plant
+from mjflex.plants.sensors import SensorModel
 from mjflex.presets import preset_params
-from mjflex.rollout import SIGNALS, Trajectory, _schedule
-from mjflex.sensors import SensorModel
+from mjflex.rollout import SIGNALS, Schedule, Trajectory
 from mjflex.table1 import BETA_RANGE, PAYLOAD_RANGE
 from mjflex.timeline import Move, Scenario, ScenarioError, Timeline, load_scenario, single_move
 
@@ -97,8 +97,8 @@ class FlexBoomConfig:
     their ticks, events the plant), ``randomize`` (payload and β_e uniform over Table 1's ranges,
     :mod:`mjflex.table1`, drawn from the env's RNG each reset). Reward weights (module
     docstring): ``w_theta`` [1/rad²], ``w_vibration`` [s²/m²], ``w_effort`` [-]. ``dtype`` of
-    both spaces, ``compiled`` (the plant's engine, :class:`~mjflex.mujoco_plant.MujocoPlant`),
-    ``render_size`` (height, width) [px]."""
+    both spaces, ``compiled`` (the plant's engine,
+    :class:`~mjflex.plants.mujoco_plant.MujocoPlant`), ``render_size`` (height, width) [px]."""
 
     preset: str | None = None
     payload: float | None = None
@@ -295,7 +295,8 @@ class FlexBoomEnv(gymnasium.Env):
         self._n_steps = sim.steps_per_tick
         self._n_ticks = int(round(ep.duration * self._rate))
         self._spool_max = params.hydraulics.spool_max
-        self._moves, self._actions = _schedule(ep.timeline, self._rate)
+        schedule = Schedule.of(ep.timeline, self._rate, self._n_ticks)
+        self._moves, self._actions = schedule.moves, schedule.actions
         self._target = ep.timeline.moves[0].theta
         self._payload = params.boom.payload
         true = plant.reset(ep.theta0)
@@ -445,7 +446,7 @@ class FlexBoomEnv(gymnasium.Env):
         """The env's state for ``pickle`` and ``copy.deepcopy``: its own attributes, and in place
         of the plant (MjModel, MjData and a compiled stepper holding views and addresses into
         them) what rebuilds it: its parameters, its state vector
-        (:meth:`~mjflex.mujoco_plant.MujocoPlant.get_state`), MuJoCo's integration state
+        (:meth:`~mjflex.plants.mujoco_plant.MujocoPlant.get_state`), MuJoCo's integration state
         (``mj_getState`` of ``mjSTATE_INTEGRATION``: warm start, ctrl, applied forces), the
         payload, the hold spool and the command held. The renderer and the cache of other
         episodes' plants are not kept."""
@@ -462,8 +463,8 @@ class FlexBoomEnv(gymnasium.Env):
             mujoco.mj_getState(m, d, physics, kind)
             state["_plant_state"] = {
                 "params": plant.params, "state": plant.get_state(), "physics": physics,
-                "payload": float(m.body_mass[plant.index.payload]),
-                "hold_spool": plant.hold_spool, "spool": plant.stepper.spool.copy()}
+                "payload": float(m.body_mass[plant.payload_body]),
+                "spool": plant.stepper.spool.copy()}  # the holding spools: in the plant's state
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
@@ -484,7 +485,6 @@ class FlexBoomEnv(gymnasium.Env):
         plant.set_state(saved["state"])
         mujoco.mj_setState(plant.model, plant.data, saved["physics"],
                            int(mujoco.mjtState.mjSTATE_INTEGRATION))
-        plant.hold_spool = saved["hold_spool"]
         plant.stepper.spool[:] = saved["spool"]
         self._stop_time = plant.hydraulic_state[:, STOP_TIME]
 

@@ -1,0 +1,290 @@
+"""The compiled closed loop: many control ticks of a MuJoCo plant and a compiled law in one call.
+
+:func:`run_ticks` runs ticks k0 .. k1−1 of a rollout without returning to Python, each tick what
+:func:`mjflex.rollout.rollout_many` does in Python::
+
+    observe (plants.observe) -> sensors (read_sensors, noise drawn beforehand) -> law (law_tick)
+    -> record the tick (record_tick) -> hold the spools over the tick's physics steps
+    (plants.engine.run_steps)
+
+The recording (the contract's columns, what the controller read and asked, the law's
+diagnostics, the boom frames) goes straight into the rollout's arrays through
+:func:`record_tick` and :func:`record_frame`, the functions the Python tick calls too: one
+recorder whichever code ran the tick. The plant's divergence and stroke bounds are checked
+after every tick: at a tick that might fail them the loop returns, and the plant's own check in
+Python (``finish_tick``) decides and words the failure. The law's state is the controller's
+own arrays (:class:`~mjflex.controllers.base.LawPack`), so a tick decided in Python (a move, an
+event, the last tick) and a compiled chunk take turns on one state. Any MuJoCo plant runs here,
+the single boom and any declared model (the first cylinder driven by the law, the others held
+at their holding spools).
+
+Every argument is a named record: the plant's (:class:`~mjflex.plants.engine.MjViews`,
+:class:`~mjflex.plants.engine.CylinderViews`, :class:`~mjflex.plants.observe.ObserveViews`,
+:class:`~mjflex.plants.mujoco_plant.BoundViews`,
+:class:`~mjflex.plants.observe.FrameViews`), the law's
+(:class:`LawViews`), the sensors' (:class:`SensorViews`) and the recorder's
+(:class:`RecorderViews`), then the tick's time, target and payload.
+
+Which ticks Python keeps: a move's tick (the controller redesigns), an event's tick (the plant
+changes), the last tick, and every tick when an ``on_tick`` callback watches. A chunk is at most
+:data:`CHUNK_TICKS` long, so Ctrl-C is seen within ~0.1 s. Compiled without the GIL: the
+rollouts of a sweep run on threads. The Python tick is the reference; both give the same
+trajectory bit for bit (tested).
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import NamedTuple
+
+import numpy as np
+
+from mjflex._jit import CACHE_DIR, HAVE_NUMBA, jit
+from mjflex._records import pack
+from mjflex.analytic import ARM_DTYPE
+from mjflex.controllers.backstepping import HYBRID_DTYPE, hybrid_tick
+from mjflex.controllers.base import LAW_CRANE, LAW_HYBRID, LawPack
+from mjflex.controllers.crane import CRANE_DTYPE, crane_tick
+from mjflex.controllers.open_loop import open_loop_tick
+from mjflex.hydraulics.stepper import CYLINDER_DTYPE, STOP_TIME
+from mjflex.plants.engine import run_steps
+from mjflex.plants.observe import draw_frame, observe, within_bounds
+from mjflex.plants.sensors import read_sensors
+
+__all__ = ["CHUNK_TICKS", "LawViews", "SensorViews", "RecorderViews",
+           "law_tick", "run_ticks", "law_views", "record_tick", "record_frame", "time_after",
+           "step_observe_batch", "ObservedBatch"]
+
+CHUNK_TICKS = 1000  # ticks per compiled call at most: an interrupt check between calls, and a
+# thread that waits for the GIL there (5 ms at most) waits once per ~60 ms of compiled ticks
+
+
+class LawViews(NamedTuple):
+    """A compiled law's part of the loop (:class:`~mjflex.controllers.base.LawPack`), with
+    placeholders of the same types where the law has no such record (every law shares one
+    compiled signature)."""
+
+    kind: int
+    arm: np.ndarray
+    design: np.ndarray
+    cyl: np.ndarray
+    built: np.ndarray
+    gain: np.ndarray
+    x: np.ndarray
+    mem: np.ndarray
+    scalars: np.ndarray
+    crane: np.ndarray
+    table: np.ndarray
+
+
+class SensorViews(NamedTuple):
+    """The sensors' σ of (θ, w, P) [rad, m, Pa], their quantisation steps, and the chunk's
+    standard normal draws (ticks, 4) (:class:`~mjflex.plants.sensors.SensorModel`)."""
+
+    sigma: np.ndarray
+    step: np.ndarray
+    noise: np.ndarray
+
+
+class RecorderViews(NamedTuple):
+    """The rollout's arrays, one row per tick: ``rows`` the true state
+    (:data:`~mjflex.rollout.SIGNALS`), ``read`` the command and what the sensors read
+    (:data:`~mjflex.rollout.READINGS`), ``ys`` the first cylinder's length, ``timed`` the target,
+    payload and root moment in force, ``diag`` the law's diagnostics; the frames (every
+    ``every``-th tick, 0: none) of the boom, the pin and the base."""
+
+    rows: np.ndarray
+    read: np.ndarray
+    ys: np.ndarray
+    timed: np.ndarray
+    diag: np.ndarray
+    frame_t: np.ndarray
+    frame_boom: np.ndarray
+    frame_pin: np.ndarray
+    frame_base: np.ndarray
+    every: int
+
+
+@jit
+def record_tick(rec, k, t, values, command, theta_meas, tip_meas, p1_meas, p2_meas, target,
+                payload):
+    """Record tick ``k``: the true state ``values`` (:class:`~mjflex.plants.observe.TickValues`)
+    at time ``t``, the ``command`` held over the tick and what the sensors read, the target and
+    the payload in force."""
+    r = rec.rows[k]
+    r[0], r[1], r[2], r[3], r[4] = t, values.theta, values.theta_dot, values.q1, values.q1_dot
+    r[5], r[6], r[7] = values.tip_deflection, values.spool, values.torque
+    r[8], r[9] = values.p1, values.p2
+    m = rec.read[k]
+    m[0], m[1], m[2], m[3], m[4] = command, theta_meas, tip_meas, p1_meas, p2_meas
+    rec.ys[k] = values.y
+    rec.timed[k, 0], rec.timed[k, 1], rec.timed[k, 2] = target, payload, values.root_moment
+
+
+@jit
+def record_frame(rec, frames, k, t, frame):
+    """Record the boom's frame at tick ``k`` when it is due (every ``rec.every`` ticks);
+    returns the frame count."""
+    if rec.every > 0 and k % rec.every == 0:
+        rec.frame_t[frame] = t
+        draw_frame(frames, rec.frame_boom[frame], rec.frame_pin[frame], rec.frame_base)
+        return frame + 1
+    return frame
+
+
+@jit
+def time_after(t, dt, n):
+    """The plant time after ``n`` physics steps of ``dt`` from ``t``, added step by step as
+    MuJoCo adds them (so it equals ``MjData.time`` bit for bit)."""
+    for _ in range(n):
+        t += dt
+    return t
+
+
+@jit
+def law_tick(law, t, theta, tip, p1, p2, q1, thd, q1d, diag):
+    """The spool of ``law`` (:class:`LawViews`; :data:`~mjflex.controllers.base.LAW_HYBRID`,
+    :data:`~mjflex.controllers.base.LAW_CRANE`, else the open-loop step) for what the sensors
+    read at time ``t``; its diagnostics into ``diag``."""
+    if law.kind == LAW_CRANE:
+        return crane_tick(law.crane[0], law.table, law.scalars, t, theta, tip, p1, p2, diag)
+    if law.kind == LAW_HYBRID:
+        spool, t_v, s, z, t_f = hybrid_tick(law.arm[0], law.design[0], law.cyl[0],
+                                            law.built[0], law.gain, law.x, law.mem,
+                                            law.scalars, theta, tip, p1, p2, q1, thd, q1d)
+        diag[0], diag[1], diag[2], diag[3] = t_v, s, z, t_f
+        return spool
+    return open_loop_tick(law.scalars, theta)
+
+
+@jit(nogil=True)
+def run_ticks(mj, cylinders, views, bounds, frames, law, sensors, rec, n_steps, frame, t,
+              target, payload, k0, k1):
+    """Ticks ``k0`` .. ``k1`` − 1 (module docstring), ``n_steps`` physics steps each, from the
+    frame count ``frame``, the plant time ``t`` [s] at tick k0, the target [rad] and payload
+    [kg] in force.
+
+    Returns (k, clamped, frame): the tick whose physics ran last (k1 − 1, or the first tick
+    after which the plant might have failed), the cavitation-clamped steps of the chunk and the
+    frame count."""
+    clamped = 0
+    k = k0
+    values = observe(views, cylinders.state[0], cylinders.cyl[0])
+    while True:
+        m_theta, m_tip, m_p1, m_p2 = read_sensors(sensors.sigma, sensors.step,
+                                                  sensors.noise[k - k0], values.theta,
+                                                  values.tip_deflection, values.p1, values.p2)
+        u = law_tick(law, t, m_theta, m_tip, m_p1, m_p2, values.q1, values.theta_dot,
+                     values.q1_dot, rec.diag[k])
+        record_tick(rec, k, t, values, u, m_theta, m_tip, m_p1, m_p2, target, payload)
+        frame = record_frame(rec, frames, k, t, frame)
+        cylinders.spool[0] = u
+        clamped += run_steps(mj, cylinders, n_steps)
+        t = time_after(t, mj.dt, n_steps)
+        if k == k1 - 1:
+            return k, clamped, frame
+        # the next tick's observation; a tick the plant's check may fail goes back to Python
+        values = observe(views, cylinders.state[0], cylinders.cyl[0])
+        if not within_bounds(values, bounds.warnings[bounds.bad], bounds.max_elastic,
+                             bounds.max_speed, mj.length, mj.act, bounds.y_lo, bounds.y_hi):
+            return k, clamped, frame
+        k += 1
+
+
+@functools.cache
+def _placeholders() -> tuple:
+    """Records and arrays of every law-argument type, for the laws that do not use them."""
+    records = [pack(dt, {n: 0.0 for n in dt.names})
+               for dt in (ARM_DTYPE, HYBRID_DTYPE, CYLINDER_DTYPE, CYLINDER_DTYPE)]
+    return (*records, np.zeros((4, 2)), np.zeros(4), np.zeros(2),
+            pack(CRANE_DTYPE, {n: 0.0 for n in CRANE_DTYPE.names}), np.zeros((4, 2)))
+
+
+def law_views(law: LawPack) -> LawViews:
+    """``law``'s :class:`LawViews`, with placeholders of the same types for what it does not
+    use."""
+    fields = (law.arm, law.design, law.cyl, law.built, law.gain, law.x, law.mem, law.crane,
+              law.table)
+    v = [x if x is not None else p for x, p in zip(fields, _placeholders(), strict=True)]
+    return LawViews(law.kind, *v[:7], law.scalars, *v[7:])
+
+
+if HAVE_NUMBA:
+    import numba
+
+    @numba.njit(cache=CACHE_DIR is not None, nogil=True, parallel=True, error_model="numpy")
+    def step_observe_batch(mjs, cylinders, views, bounds, n_steps, commands, t0, target,
+                           prev_tip, rate, u, weights, clamped, out):
+        """One control tick of many MuJoCo plants in one parallel region (``prange``, no GIL);
+        ``mjs``, ``cylinders``, ``views``, ``bounds`` typed lists of their records. Plant ``b``
+        holds the spool ``commands[b]`` [m] over ``n_steps[b]`` physics steps (clamped steps
+        into ``clamped[b]``); then ``out[b]`` gets :func:`~mjflex.plants.observe.observe`'s
+        13 values, and in the columns of :class:`ObservedBatch`: ``CHECKED`` 1.0 where the
+        plant's divergence and stroke check will pass (else 0.0: the plant's own check
+        decides), ``STOP`` the time its cylinders spent on an end stop [s], ``TIME`` the plant
+        time after the tick (``t0[b]`` plus the steps, added as MuJoCo adds them) and ``COST``
+        the env's tick cost for ``target``, the previous tip deflection, the control rate, the
+        action ``u`` and the reward ``weights`` (the arithmetic of ``FlexBoomEnv._end``, in its
+        order)."""
+        wt, wv, wu = weights[0], weights[1], weights[2]
+        for i in numba.prange(len(mjs)):
+            b = np.int64(i)  # prange counts in uint64
+            mj, cyl, v, bd = mjs[b], cylinders[b], views[b], bounds[b]
+            cyl.spool[0] = commands[b]
+            clamped[b] = run_steps(mj, cyl, n_steps[b])
+            values = observe(v, cyl.state[0], cyl.cyl[0])
+            for j in range(13):
+                out[b, j] = values[j]
+            out[b, 13] = 1.0 if within_bounds(values, bd.warnings[bd.bad], bd.max_elastic,
+                                              bd.max_speed, mj.length, mj.act, bd.y_lo,
+                                              bd.y_hi) else 0.0
+            stop = 0.0
+            for c in range(cyl.state.shape[0]):
+                stop += cyl.state[c, STOP_TIME]
+            out[b, 14] = stop
+            out[b, 15] = time_after(t0[b], mj.dt, n_steps[b])
+            e = values.theta - target[b]
+            r = (values.tip_deflection - prev_tip[b]) * rate[b]
+            out[b, 16] = wt * e * e + wv * r * r + wu * u[b] * u[b]
+else:  # pragma: no cover
+    step_observe_batch = None
+
+
+class ObservedBatch:
+    """Compiled MuJoCo plants (each after its reset) packed once for
+    :func:`step_observe_batch`: ``tick(...)`` steps them all one control tick and returns the
+    (B, 17) values and the clamped steps. Rebuild it when a plant changes or is reset (its
+    moment index moves): :meth:`packs` says whether it packs these plants in this state (it
+    holds them, so their identity is never reused while it lives)."""
+
+    CHECKED, STOP, TIME, COST = 13, 14, 15, 16  # columns of the values after observe's
+
+    def __init__(self, plants: list) -> None:
+        from numba import typed
+
+        self.plants = list(plants)
+        self._views = [p.views for p in plants]
+        self._mjs = typed.List([p.stepper.views for p in plants])
+        self._cylinders = typed.List([p.stepper.cylinders for p in plants])
+        self._observe = typed.List(self._views)
+        self._bounds = typed.List([p.bound_views() for p in plants])
+        self._n_steps = np.array([p.steps_per_tick for p in plants], dtype=np.int64)
+        self.clamped = np.zeros(len(plants), dtype=np.int64)
+        self.values = np.zeros((len(plants), 17))
+
+    def packs(self, plants: list) -> bool:
+        """Whether this batch steps exactly ``plants``, in this order and reset state."""
+        return (len(plants) == len(self.plants)
+                and all(a is b for a, b in zip(plants, self.plants, strict=True))
+                and all(p.views is v for p, v in zip(plants, self._views, strict=True)))
+
+    def tick(self, commands: np.ndarray, t0: np.ndarray, target: np.ndarray,
+             prev_tip: np.ndarray, rate: np.ndarray, u: np.ndarray,
+             weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One control tick of every plant with spool ``commands[b]`` [m]; returns the
+        (B, 17) values of :func:`step_observe_batch` (its other arguments) and the clamped
+        steps."""
+        step_observe_batch(self._mjs, self._cylinders, self._observe, self._bounds,
+                           self._n_steps, commands, t0, target, prev_tip, rate, u, weights,
+                           self.clamped, self.values)
+        return self.values, self.clamped
