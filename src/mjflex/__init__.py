@@ -11,9 +11,11 @@ imported. Without gymnasium installed nothing happens.
 
 import sys
 
+from mjflex.errors import MjflexError
 from mjflex.params import BoomParams, HydraulicParams, ParamError, Params, SimParams
 
-__all__ = ["BoomParams", "HydraulicParams", "ParamError", "Params", "SimParams", "GYM_ID"]
+__all__ = ["BoomParams", "HydraulicParams", "ParamError", "Params", "SimParams", "GYM_ID",
+           "MjflexError"]
 __version__ = "0.1.0"
 
 GYM_ID = "mjflex/FlexBoom-v0"

@@ -13,6 +13,7 @@ from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
+from mjflex.errors import SimulationError, StrokeError
 from mjflex.hydraulics.geometry import CylinderGeometry
 from mjflex.params import Params
 
@@ -29,14 +30,6 @@ __all__ = [
     "check_run",
     "theta_of_length",
 ]
-
-
-class SimulationError(RuntimeError):
-    """The simulation diverged or left its valid range; the message names the time and state."""
-
-
-class StrokeError(SimulationError):
-    """The cylinder left its stroke."""
 
 
 class Observation(NamedTuple):

@@ -40,6 +40,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
+from mjflex.errors import OutputError
+
 __all__ = ["STDOUT", "OutputError", "check_outputs", "check_writable", "open_output",
            "output_path", "write_text", "lock_folder", "remove_stale_temporaries",
            "is_temporary", "TEMP_MARK", "check_path_length", "shown_path", "NAME_MAX",
@@ -48,15 +50,6 @@ __all__ = ["STDOUT", "OutputError", "check_outputs", "check_writable", "open_out
 STDOUT = "-"
 TEMP_MARK = ".mjflex-tmp-"  # in every temporary name (see remove_stale_temporaries)
 LOCK_NAME = ".mjflex.lock"
-
-
-class OutputError(Exception):
-    """An output that cannot be written: a one-line message and the exit status (``code``: 2
-    refused before running, 1 failed while writing)."""
-
-    def __init__(self, message: str, code: int = 2) -> None:
-        super().__init__(message)
-        self.code = code
 
 
 def _reason(exc: OSError) -> str:
@@ -350,6 +343,8 @@ def open_output(dest: str | Path, mode: str = "w", *, encoding: str | None = "ut
         try:
             with fh:
                 yield fh
+        except OutputError:
+            raise
         except OSError as exc:
             raise _failed(dest, exc) from None
         return
@@ -366,6 +361,8 @@ def open_output(dest: str | Path, mode: str = "w", *, encoding: str | None = "ut
             fh.flush()
             os.fsync(fh.fileno())
         _commit(tmp, target)
+    except OutputError:
+        raise
     except OSError as exc:
         raise _failed(dest, exc) from None
     finally:

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from mjflex._text import suggest
+from mjflex.errors import ParameterError
 
 __all__ = [
     "ParamError",
@@ -48,7 +49,7 @@ MOUNTS = ("hub", "beam")
 VALVE_MODELS = ("ideal", "first_order", "second_order")
 
 
-class ParamError(ValueError):
+class ParamError(ParameterError):
     """A parameter is unknown or has an invalid value (the CLI turns it into exit status 2).
 
     ``name`` is the parameter the message blames; a refusal that involves several parameters

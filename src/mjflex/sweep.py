@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from mjflex import _interrupt
+from mjflex.errors import ParameterError
 from mjflex.params import ParamError, check_value, parse_assignments, shown
 from mjflex.table1 import BETA_RANGE, PAYLOAD_RANGE
 
@@ -55,7 +56,7 @@ MAX_POINTS = 100_000
 SCHEDULER_TIMEOUT_S = 5.0  # an existing dask scheduler must answer within it
 
 
-class SchedulerError(ValueError):
+class SchedulerError(ParameterError):
     """The dask scheduler given cannot be used (malformed address, unreachable, not one)."""
 
 
@@ -463,7 +464,7 @@ MAX_LINE_BYTES = 64 * 2**20
 a few hundred kB)."""
 
 
-class PartialLogError(ValueError):
+class PartialLogError(ParameterError):
     """A sweep's partial log that cannot be read back: not a file, or a line that is not a
     record it wrote (the CLI refuses it, exit 2)."""
 

@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from mjflex.errors import ScenarioError
 from mjflex.params import MAX_PAYLOAD, shown
 
 __all__ = ["Move", "PayloadChange", "TipForce", "Event", "Timeline", "Scenario",
@@ -55,10 +56,6 @@ MAX_EVENTS = 1000
 """Most events of one timeline (as many as moves)."""
 MAX_TIP_FORCE = 1.0e7
 """Largest tip force component [N]: the weight of 1000 t, ten times the heaviest payload."""
-
-
-class ScenarioError(ValueError):
-    """A scenario is malformed; the message names the key and the value."""
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,7 @@ import numpy as np
 
 from mjflex._jit import jit
 from mjflex.analytic import ArmModel
+from mjflex.errors import ParameterError
 
 __all__ = ["PoleError", "check_poles", "linearize", "place_surface", "sliding_poles",
            "CASE_A", "CASE_B", "SURFACE_FIELDS", "sliding_variable", "make_central_gradient"]
@@ -35,7 +36,7 @@ SURFACE_FIELDS = [("lam1", "f8"), ("lam2", "f8"), ("lam3", "f8"), ("theta_d", "f
                   ("q1_d", "f8")]
 
 
-class PoleError(ValueError):
+class PoleError(ParameterError):
     """Requested sliding-surface poles are not admissible."""
 
 

@@ -31,6 +31,8 @@ import sys
 import threading
 from typing import Any
 
+from mjflex.errors import MjflexError
+
 __all__ = ["RenderError", "HEADLESS_BACKENDS", "make_renderer", "headless"]
 
 HEADLESS_BACKENDS = ("egl", "osmesa")  # tried in this order
@@ -53,7 +55,7 @@ _chosen: str | None = None  # the backend that worked in this process
 _failed: str | None = None  # why none did (the RenderError's text)
 
 
-class RenderError(RuntimeError):
+class RenderError(MjflexError, RuntimeError):
     """No OpenGL context can be made for ``render_mode="rgb_array"`` (the message says what
     was tried and how to fix it)."""
 

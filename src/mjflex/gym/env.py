@@ -61,6 +61,7 @@ import numpy as np
 from gymnasium import spaces
 
 from mjflex._text import suggest
+from mjflex.errors import ActionError, ParameterError
 from mjflex.gym._gl import RenderError, make_renderer
 from mjflex.hydraulics.stepper import STOP_TIME
 from mjflex.interface import Observation, SimulationError, StrokeError, check_in_stroke
@@ -121,16 +122,16 @@ def _refuse_unknown(names, known, what: str) -> None:
     for name in names:
         if name not in known:
             hint = suggest(str(name), known)
-            raise ValueError(f"unknown {what} {name!r}" + (f"; {hint}" if hint else "")
+            raise ParameterError(f"unknown {what} {name!r}" + (f"; {hint}" if hint else "")
                              + f" (known: {', '.join(known)})")
 
 
 def _number(where: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{where} must be a number, got {value!r}")
+        raise ParameterError(f"{where} must be a number, got {value!r}")
     value = float(value)
     if not math.isfinite(value):
-        raise ValueError(f"{where} must be finite, got {value}")
+        raise ParameterError(f"{where} must be finite, got {value}")
     return value
 
 
@@ -143,8 +144,8 @@ def _scenario(where: str, value: Any) -> Scenario | None:
         try:
             return load_scenario(Path(value))
         except ScenarioError as exc:
-            raise ValueError(f"{where}: {exc}") from None
-    raise ValueError(f"{where} must be a Timeline, a Scenario or a TOML path, got {value!r}")
+            raise ParameterError(f"{where}: {exc}") from None
+    raise ParameterError(f"{where} must be a Timeline, a Scenario or a TOML path, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -171,11 +172,11 @@ class FlexBoomEnv(gymnasium.Env):
         cfg = dataclasses.replace(config if config is not None else FlexBoomConfig(), **fields)
         for name in ("w_theta", "w_vibration", "w_effort"):
             if _number(f"config.{name}", getattr(cfg, name)) < 0.0:
-                raise ValueError(f"config.{name} must be >= 0, got {getattr(cfg, name)}")
+                raise ParameterError(f"config.{name} must be >= 0, got {getattr(cfg, name)}")
         if cfg.dtype not in ("float32", "float64"):
-            raise ValueError(f"config.dtype must be 'float32' or 'float64', got {cfg.dtype!r}")
+            raise ParameterError(f"config.dtype must be 'float32' or 'float64', got {cfg.dtype!r}")
         if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+            raise ParameterError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.config, self.render_mode = cfg, render_mode
         first = self._resolve({}, None)  # the configuration's own mistakes, refused now
         self.metadata = {**self.metadata, "render_fps": int(first.params.sim.control_rate)}
@@ -209,18 +210,18 @@ class FlexBoomEnv(gymnasium.Env):
 
         def apply(params: Params, values: Mapping[str, Any], at: str) -> Params:
             if not isinstance(values, Mapping):
-                raise ValueError(f"{at} must be a mapping of parameter names, got {values!r}")
+                raise ParameterError(f"{at} must be a mapping of parameter names, got {values!r}")
             try:
                 return params.replace(**values)
             except (ParamError, TypeError) as exc:
-                raise ValueError(f"{at}: {exc}") from None
+                raise ParameterError(f"{at}: {exc}") from None
 
         scenario = _scenario(where("scenario"), get("scenario"))
         preset = get("preset") or (scenario.preset if scenario is not None else None) or "paper"
         try:
             params = preset_params(preset)
         except ParamError as exc:
-            raise ValueError(f"{where('preset') if get('preset') else 'scenario'}: {exc}") \
+            raise ParameterError(f"{where('preset') if get('preset') else 'scenario'}: {exc}") \
                 from None
         if scenario is not None and scenario.overrides:
             params = apply(params, scenario.overrides, f"{where('scenario')} [set]")
@@ -230,11 +231,11 @@ class FlexBoomEnv(gymnasium.Env):
                 params = apply(params, {name: _number(where(name), get(name))}, where(name))
         randomize = get("randomize")
         if not isinstance(randomize, (bool, np.bool_)):
-            raise ValueError(f"{where('randomize')} must be True or False, got {randomize!r}")
+            raise ParameterError(f"{where('randomize')} must be True or False, got {randomize!r}")
         if randomize:
             given = [n for n in ("payload", "beta_e") if n in opts]
             if given:
-                raise ValueError(f"options[{given[0]!r}] conflicts with randomize=True (which "
+                raise ParameterError(f"options[{given[0]!r}] conflicts with randomize=True (which "
                                  f"draws payload and beta_e): give one or the other")
             if rng is not None:
                 params = params.replace(payload=float(rng.uniform(*PAYLOAD_RANGE)),
@@ -261,17 +262,17 @@ class FlexBoomEnv(gymnasium.Env):
                             else f"{where('scenario')} moves[{i}] target")
         rate = params.sim.control_rate
         if duration < 1.0 / rate:
-            raise ValueError(f"{where('duration')} must span at least one control tick "
+            raise ParameterError(f"{where('duration')} must span at least one control tick "
                              f"({1.0 / rate:g} s), got {duration:g}")
         try:
             timeline.check(duration, rate)
         except ScenarioError as exc:
-            raise ValueError(f"{where('scenario')}: {exc}") from None
+            raise ParameterError(f"{where('scenario')}: {exc}") from None
         seed = opts.get("sensor_seed")
         if seed is None:
             seed = int(rng.integers(2**31)) if rng is not None else params.sim.seed
         elif isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ValueError(f"options['sensor_seed'] must be an integer >= 0, got {seed!r}")
+            raise ParameterError(f"options['sensor_seed'] must be an integer >= 0, got {seed!r}")
         return _Episode(params, preset, theta0, timeline, duration, int(seed))
 
     def _plant_for(self, params: Params) -> Any:
@@ -562,13 +563,13 @@ def _action_value(action: Any) -> float:
         except (TypeError, ValueError):  # ragged nesting and the like
             arr = None
         if arr is None or arr.dtype.kind not in "iuf":
-            raise ValueError(f"{_ACTION_RULE}; got {type(action).__name__} "
+            raise ActionError(f"{_ACTION_RULE}; got {type(action).__name__} "
                              f"{reprlib.repr(action)}")
         if arr.shape != (1,):
-            raise ValueError(f"{_ACTION_RULE}; got shape {arr.shape} ({reprlib.repr(action)})")
+            raise ActionError(f"{_ACTION_RULE}; got shape {arr.shape} ({reprlib.repr(action)})")
         u = float(arr[0])
     if not math.isfinite(u):
-        raise ValueError(f"{_ACTION_RULE}; got {u}")
+        raise ActionError(f"{_ACTION_RULE}; got {u}")
     return u
 
 

@@ -43,6 +43,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from mjflex.errors import ActionError, ParameterError
 from mjflex.gym.env import FlexBoomConfig, FlexBoomEnv
 from mjflex.interface import Observation
 
@@ -77,11 +78,11 @@ class FlexBoomVectorEnv(VectorEnv):
                  parallel: bool = True, render_mode: str | None = None,
                  **fields: Any) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
-            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+            raise ParameterError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         try:
             mode = AutoresetMode(autoreset_mode)
         except ValueError:
-            raise ValueError(f"autoreset_mode must be one of "
+            raise ParameterError(f"autoreset_mode must be one of "
                              f"{', '.join(m.value for m in AutoresetMode)}, got "
                              f"{autoreset_mode!r}") from None
         self.envs = [FlexBoomEnv(config, render_mode=render_mode, **fields)
@@ -113,7 +114,7 @@ class FlexBoomVectorEnv(VectorEnv):
         seeds = ([None] * n if seed is None else [seed + i for i in range(n)]
                  if isinstance(seed, int) else list(seed))
         if len(seeds) != n:
-            raise ValueError(f"seed must be an int or a list of num_envs={n} seeds, got "
+            raise ParameterError(f"seed must be an int or a list of num_envs={n} seeds, got "
                              f"{len(seeds)}")
         options = dict(options or {})
         mask = options.pop("reset_mask", None)
@@ -121,7 +122,7 @@ class FlexBoomVectorEnv(VectorEnv):
             mask = np.ones(n, dtype=np.bool_)
         elif not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_
                   and mask.shape == (n,) and mask.any()):
-            raise ValueError(f"options['reset_mask'] must be a bool array of shape ({n},) with "
+            raise ParameterError(f"options['reset_mask'] must be a bool array of shape ({n},) with "
                              f"at least one True, got {mask!r}")
         infos: dict[str, Any] = {}
         for i in np.flatnonzero(mask):
@@ -200,9 +201,9 @@ class FlexBoomVectorEnv(VectorEnv):
         rule = (f"actions must be an array of shape ({n}, 1): one [u] per sub-env, u a finite "
                 f"number in [-1, 1] (a finite u outside is clipped to it)")
         if arr is None or arr.dtype.kind not in "iuf":
-            raise ValueError(f"{rule}; got {type(actions).__name__} {reprlib.repr(actions)}")
+            raise ActionError(f"{rule}; got {type(actions).__name__} {reprlib.repr(actions)}")
         if arr.shape != (n, 1):
-            raise ValueError(f"{rule}; got shape {arr.shape} ({reprlib.repr(actions)})")
+            raise ActionError(f"{rule}; got shape {arr.shape} ({reprlib.repr(actions)})")
         return arr.astype(float)
 
     # --- pickling: the compiled batch is rebuilt at the next step -----------------------------

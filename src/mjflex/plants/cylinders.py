@@ -52,6 +52,7 @@ import numpy as np
 
 from mjflex import names
 from mjflex._text import suggest
+from mjflex.errors import ParameterError
 from mjflex.hydraulics import CylinderGeometry
 from mjflex.params import HydraulicParams, ParamError, Params
 
@@ -63,7 +64,7 @@ _NOT_PER_CYLINDER = ("theta_min", "theta_max")  # the stroke is the tendon's or 
 _SLIDE = int(mujoco.mjtJoint.mjJNT_SLIDE)
 
 
-class ModelError(ValueError):
+class ModelError(ParameterError):
     """A model the layer cannot run, or a malformed cylinder declaration (one line: what, where,
     and how to fix it)."""
 

@@ -47,6 +47,7 @@ import mujoco
 import numpy as np
 
 from mjflex._jit import CACHE_DIR, HAVE_NUMBA, jit
+from mjflex.errors import EngineError
 from mjflex.hydraulics.end_stop import end_stop_slope
 from mjflex.hydraulics.stepper import STOP_ENERGY, cylinder_step
 
@@ -56,10 +57,6 @@ __all__ = ["EngineError", "StepFunctions", "MjViews", "CylinderViews", "library"
            "book_stops", "stop_slopes"]
 
 MIN_MUJOCO = (3, 0)  # mj_step1/mj_step2(const mjModel*, mjData*) and ``_address`` since then
-
-
-class EngineError(RuntimeError):
-    """The compiled engine cannot run on this MuJoCo (the message says why and what to do)."""
 
 
 class StepFunctions(NamedTuple):

@@ -58,6 +58,7 @@ import numpy as np
 
 from mjflex import names
 from mjflex.beam import mode_shape
+from mjflex.errors import ActionError
 from mjflex.hydraulics import HydraulicCylinder, cylinder_force
 from mjflex.hydraulics.stepper import (
     CYLINDER_DTYPE,
@@ -564,10 +565,10 @@ class MujocoPlant(HydraulicBook):
         elif s.shape == held.shape:
             held[:] = s
         else:
-            raise ValueError(f"spool must be one number or {held.size} (one per cylinder: "
-                             f"{', '.join(self.cylinder_names)}), got shape {s.shape}")
+            raise ActionError(f"spool must be one number or {held.size} (one per cylinder: "
+                              f"{', '.join(self.cylinder_names)}), got shape {s.shape}")
         if not np.all(np.isfinite(held)):
-            raise ValueError(f"spool must be finite, got {spool!r}")
+            raise ActionError(f"spool must be finite, got {spool!r}")
 
     def finish_tick(self, clamped: int) -> Observation:
         """Book a tick the stepper has run (``clamped`` steps at the clamp); observe, check."""
