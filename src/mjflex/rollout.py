@@ -346,7 +346,45 @@ def rollout(plant: Plant, controller: Controller, *, theta0: float, theta_final:
             on_tick: Callable[[Observation, float, dict[str, float]], None] | None = None,
             timeline: Timeline | None = None) -> Trajectory:
     """Run ``controller`` on ``plant`` from rest at ``theta0`` for ``duration`` seconds
-    (:func:`rollout_many` of one task)."""
+    (:func:`rollout_many` of one task).
+
+    Parameters
+    ----------
+    plant : Plant
+        A plant (:mod:`mjflex.plants`); it is reset at ``theta0``.
+    controller : Controller
+        A controller (:mod:`mjflex.controllers`); it is reset with the plant at rest.
+    theta0, theta_final : float
+        Start and (first) target [rad].
+    duration : float
+        Simulated time [s], a whole number of control ticks.
+    raise_on_failure : bool
+        Raise the :class:`~mjflex.errors.SimulationError` of a run that fails, instead of
+        returning its trajectory cut there with ``failure`` set.
+    frame_rate : float
+        Rate [Hz] of the 3-D frames kept in ``meta["frames"]`` (0: none).
+    on_tick : callable, optional
+        ``on_tick(obs, spool, diagnostics)`` every tick (the run then takes the Python tick).
+    timeline : Timeline, optional
+        Moves and events (:mod:`mjflex.timeline`); one move to ``theta_final`` by default.
+
+    Returns
+    -------
+    Trajectory
+        The true state at every tick, the commands and readings, the frames and the run's
+        bookkeeping (:class:`~mjflex.recorder.Trajectory`).
+
+    Examples
+    --------
+    >>> import math
+    >>> from mjflex.controllers import OpenLoopStep
+    >>> from mjflex.params import Params
+    >>> from mjflex.plants import AnalyticPlant
+    >>> traj = rollout(AnalyticPlant(Params()), OpenLoopStep(spool=2e-5),
+    ...                theta0=math.radians(30), theta_final=math.radians(60), duration=0.5)
+    >>> traj.t.size, traj.failure                  # 500 ticks and the last state
+    (501, None)
+    """
     task = RolloutTask(plant, controller, theta0, theta_final, duration, timeline)
     return rollout_many([task], raise_on_failure=raise_on_failure, frame_rate=frame_rate,
                         on_tick=on_tick)[0]

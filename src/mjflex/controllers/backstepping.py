@@ -290,8 +290,23 @@ class HybridBackstepping(ModelBasedController):
     """The hybrid sliding-mode + backstepping controller (Fig. 3) on the nominal model.
 
     ``reset`` designs the gains for the run's target (:func:`design_hybrid`); each call maps the
-    state (θ, q1, θ̇, q̇1) and the measured pressures to a spool position. Options of
-    :class:`~.model_based.ModelBasedController` (identification, observer) apply.
+    state (θ, q1, θ̇, q̇1) and the measured pressures to a spool position [m]. Parameters as
+    :class:`~.model_based.ModelBasedController` (poles, a :class:`~.config.HybridConfig`, or
+    its options by name: identification, observer, gains).
+
+    Examples
+    --------
+    Case B of Fig. 5 on the analytic plant, its gains designed at reset:
+
+    >>> import math
+    >>> from mjflex.controllers import CASE_B, HybridBackstepping
+    >>> from mjflex.params import Params
+    >>> from mjflex.plants import AnalyticPlant
+    >>> from mjflex.rollout import rollout
+    >>> traj = rollout(AnalyticPlant(Params()), HybridBackstepping(CASE_B), theta0=math.radians(30),
+    ...                theta_final=math.radians(60), duration=2.0)
+    >>> abs(math.degrees(traj.theta[-1]) - 60.0) < 0.05     # settled at the target
+    True
     """
 
     name = "backstepping"

@@ -320,8 +320,30 @@ def _law_entry(c, plan, st, t, tip_meas, diag):
 
 
 class CraneController:
-    """The crane controller (module docstring); ``CraneController(**options)`` with the names
-    of :class:`CraneConfig`, or ``CraneController(config=CraneConfig(...))``."""
+    """The crane controller (module docstring).
+
+    Parameters
+    ----------
+    config : CraneConfig, optional
+        Every gain and option (:meth:`default_config` by default).
+    **options
+        Overrides of ``config`` by name (the fields of :class:`CraneConfig`); a name that is not
+        an option raises ValueError.
+
+    Examples
+    --------
+    The crane controller on the realistic crane, 30 -> 40 deg:
+
+    >>> import math
+    >>> from mjflex.controllers.crane import CraneController
+    >>> from mjflex.plants import MujocoPlant
+    >>> from mjflex.presets import preset_params
+    >>> from mjflex.rollout import rollout
+    >>> traj = rollout(MujocoPlant(preset_params("realistic")), CraneController(),
+    ...                theta0=math.radians(30), theta_final=math.radians(40), duration=2.5)
+    >>> abs(math.degrees(traj.theta[-1]) - 40.0) < 0.1
+    True
+    """
 
     name = "crane"
 

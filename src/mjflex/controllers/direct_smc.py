@@ -127,7 +127,12 @@ def _law_terms(arm, d, cyl, x0, x1, x2, x3, p1, p2):
 
 
 class DirectSlidingMode(ModelBasedController):
-    """Conventional sliding-mode spool law on σ = ṡ + c s (see module docstring)."""
+    """Conventional sliding-mode spool law on σ = ṡ + c s (see module docstring).
+
+    Parameters as :class:`~.model_based.ModelBasedController` (poles, a
+    :class:`~.config.DirectSMCConfig`, or its options by name). ``__call__`` maps what the
+    sensors read (an :class:`~mjflex.interface.Observation`) to a spool position [m].
+    """
 
     name = "sliding-mode"
     config_type = DirectSMCConfig

@@ -59,8 +59,25 @@ def open_loop_tick(scalars, theta: float) -> float:
 class OpenLoopStep:
     """Constant spool from t = 0 until θ crosses θ_final, then the valve closes (x_v = 0).
 
-    Options in :class:`~.config.OpenLoopConfig` (``config``, or overrides by name):
-    ``spool=None`` picks :func:`default_step_spool` (θ_final in about ``travel_time`` = 1.5 s).
+    Parameters
+    ----------
+    spool : float, optional
+        The opening [m], its sign set by the move; ``None`` picks :func:`default_step_spool`
+        (θ_final in about ``travel_time`` = 1.5 s).
+    config : OpenLoopConfig, optional
+        Every option (:class:`~.config.OpenLoopConfig`); ``**options`` override it by name.
+
+    Examples
+    --------
+    >>> import math
+    >>> from mjflex.controllers import OpenLoopStep
+    >>> from mjflex.params import Params
+    >>> from mjflex.plants import MujocoPlant
+    >>> from mjflex.rollout import rollout
+    >>> traj = rollout(MujocoPlant(Params()), OpenLoopStep(), theta0=math.radians(30),
+    ...                theta_final=math.radians(60), duration=2.0)
+    >>> bool(traj.theta.max() >= math.radians(60)), float(traj.spool_cmd[-1])
+    (True, 0.0)
     """
 
     name = "open-loop"

@@ -136,7 +136,27 @@ class AnalyticPlant(HydraulicBook, SteppedPlant):
     """The corrected one-mode arm (:class:`~mjflex.analytic.AnalyticArm`), integrated with
     classical RK4 at the physics timestep, with the chain's first-mode damping ζ1, driven by the
     MuJoCo plant's cylinder (valve dynamics, overlap, reliefs, counterbalance, pump, friction,
-    end stops)."""
+    end stops).
+
+    Parameters
+    ----------
+    params : Params
+        Every parameter (SI, rad).
+    tuning : ChainTuning, optional
+        The chain's tuning (:func:`mjflex.mjcf.tune_chain`), whose first-mode damping the arm
+        takes; computed from ``params`` by default.
+
+    Examples
+    --------
+    >>> import math
+    >>> from mjflex.params import Params
+    >>> from mjflex.plants import AnalyticPlant
+    >>> plant = AnalyticPlant(Params())
+    >>> rest = plant.reset(math.radians(30))      # at rest, holding the load
+    >>> obs = plant.advance(2e-5)                  # one 1 ms tick with the spool 0.02 mm open
+    >>> obs.t, obs.theta > rest.theta
+    (0.001, True)
+    """
 
     name = "analytic"
     compiled = HAVE_NUMBA  # rk4_steps is compiled when numba is there

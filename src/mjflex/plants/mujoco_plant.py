@@ -197,6 +197,24 @@ class MujocoPlant(HydraulicBook):
 
     Neither path touches anything global, so plants of different parameters coexist in one
     process and step on threads at once.
+
+    Examples
+    --------
+    The single boom, one tick at a time; then the knuckle boom's two cylinders:
+
+    >>> import math
+    >>> from mjflex.knuckle import MODEL_PATH
+    >>> from mjflex.plants import MujocoPlant
+    >>> plant = MujocoPlant()                      # the paper's boom, Table 1
+    >>> rest = plant.reset(math.radians(30))
+    >>> obs = plant.advance(2e-5)                  # one 1 ms tick, the spool held 0.02 mm open
+    >>> round(obs.t, 6), obs.theta > rest.theta
+    (0.001, True)
+    >>> knuckle = MujocoPlant(model=MODEL_PATH)
+    >>> knuckle.cylinder_names
+    ['cyl_boom', 'cyl_jib']
+    >>> obs = knuckle.reset()                      # at its keyframe, both cylinders holding
+    >>> obs = knuckle.advance([1e-5, knuckle.hold_spools[1]])  # a spool per cylinder [m]
     """
 
     def __init__(self, params: Params | None = None, compiled: bool | None = None, *,
