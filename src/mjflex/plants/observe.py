@@ -30,6 +30,7 @@ import numpy as np
 from mjflex._jit import HAVE_NUMBA, jit
 from mjflex.hydraulics import cylinder_force, joint_torque
 from mjflex.hydraulics.stepper import P1, P2, SPOOL
+from mjflex.interface import Observation
 
 __all__ = ["CHAIN", "MODEL", "TickValues", "ObserveViews", "FrameViews", "observe",
            "chain_deflection", "draw_frame", "within_bounds", "NO_INT", "NO_FLOAT", "SITE",
@@ -40,22 +41,11 @@ NO_INT = np.zeros(1, dtype=np.int64)  # a placeholder int array for a field a ki
 NO_FLOAT = np.zeros(1)
 
 
-class TickValues(NamedTuple):
-    """One tick's observation values (SI, rad), and the two divergence measures."""
-
-    theta: float
-    theta_dot: float
-    q1: float
-    q1_dot: float
-    tip_deflection: float
-    p1: float
-    p2: float
-    y: float
-    torque: float
-    spool: float
-    root_moment: float
-    elastic: float  # largest |q − q_ref| of an elastic joint [rad or m]
-    speed: float  # largest |q̇| of any dof
+# One tick's observation values (SI, rad): the Observation's after its time, then the two
+# divergence measures, the largest |q − q_ref| of an elastic joint [rad or m] and the largest
+# |q̇| of any dof.
+TickValues = NamedTuple("TickValues", [(name, float) for name in Observation._fields[1:]]
+                        + [("elastic", float), ("speed", float)])
 
 
 class ObserveViews(NamedTuple):
