@@ -69,7 +69,8 @@ from mjflex.params import ParamError, Params
 from mjflex.plants import make_plant
 from mjflex.plants.sensors import SensorModel
 from mjflex.presets import preset_params
-from mjflex.rollout import SIGNALS, Schedule, Trajectory
+from mjflex.recorder import Recorder
+from mjflex.rollout import Schedule, Trajectory
 from mjflex.table1 import BETA_RANGE, PAYLOAD_RANGE
 from mjflex.timeline import Move, Scenario, ScenarioError, Timeline, load_scenario, single_move
 
@@ -308,10 +309,12 @@ class FlexBoomEnv(gymnasium.Env):
         initial = np.array(_reading(sensors(true)))
         self._true, self._k, self._u, self._done = true, 0, 0.0, False
         self._failure: SimulationError | None = None
-        self._obs = self._observe(sensors(true))
+        self._reading = sensors(true)
+        self._obs = self._observe(self._reading)
         self._logged = self.log
         if self.log:
-            self._start_log()
+            every = max(1, int(round(self._rate / _FRAME_RATE)))
+            self._recorder = Recorder(self._n_ticks, every, plant.boom_geometry()[0].shape[0])
         info = {"t": true.t, "at_rest": at_rest, "initial": initial,
                 "hold_spool": plant.hold_spool, "params": params, "preset": ep.preset,
                 "theta0": ep.theta0, "timeline": ep.timeline, "duration": ep.duration,
@@ -337,9 +340,8 @@ class FlexBoomEnv(gymnasium.Env):
                     self.plant.set_payload(value)
                 else:
                     self.plant.set_tip_force(*value)
-        if self._logged:
-            self._cmd[self._k] = u * self._spool_max
-            self._timed[self._k, 1] = self._payload
+        if self._logged:  # the tick as rollout records it: at the decision, events applied
+            self._record(self._k, u * self._spool_max)
         self.plant.command(u * self._spool_max)
 
     def _end(self, clamped: int, values: np.ndarray | None = None,
@@ -367,9 +369,8 @@ class FlexBoomEnv(gymnasium.Env):
         if k in self._moves:
             self._target = self._moves[k]
         if self._failure is None:
-            self._obs = self._observe(self._sensors(true))
-            if self._logged:
-                self._log_tick(k, true)
+            self._reading = self._sensors(true)
+            self._obs = self._observe(self._reading)
         extra = None
         if terminated or truncated:
             self._done = True
@@ -389,23 +390,11 @@ class FlexBoomEnv(gymnasium.Env):
         return obs.copy(), reward, terminated, truncated, info
 
     # --- the episode's true state, as a rollout Trajectory -----------------------------------
-    def _start_log(self) -> None:
-        n = self._n_ticks + 1
-        self._rows = np.full((n, len(SIGNALS)), np.nan)
-        self._cmd = np.full(n, np.nan)  # the spool command held over each tick [m]
-        self._timed = np.full((n, 4), np.nan)  # theta_target, payload, root_moment, y
-        self._every = max(1, int(round(self._rate / _FRAME_RATE)))
-        self._frames: tuple[list, list, list] = ([], [], [])
-        self._log_tick(0, self._true)
-
-    def _log_tick(self, k: int, o: Observation) -> None:
-        self._rows[k] = (o.t, o.theta, o.theta_dot, o.q1, o.q1_dot, o.tip_deflection, o.spool,
-                         o.torque, o.p1, o.p2)
-        self._timed[k] = (self._target, self._payload, o.root_moment, o.y)
-        if k % self._every == 0:
-            points, pin, self._base = self.plant.boom_geometry()
-            for store, value in zip(self._frames, (o.t, points, pin), strict=True):
-                store.append(value)
+    def _record(self, k: int, command: float) -> None:
+        """Record tick ``k`` (:class:`~mjflex.recorder.Recorder`, the one rollouts use): the
+        true state, the ``command`` [m] held over it, what the sensors read."""
+        self._recorder.tick(k, self._true, command, self._reading, self._target, self._payload)
+        self._recorder.frame_of(k, self._true.t, self.plant)
 
     def trajectory(self, controller: str = "policy") -> Trajectory:
         """The episode so far (the plant's true state at every tick, ``spool`` the valve's
@@ -417,30 +406,21 @@ class FlexBoomEnv(gymnasium.Env):
             raise RuntimeError("set env.log = True before reset() to keep the trajectory")
         ep, plant, failure = self._episode, self.plant, self._failure
         k = self._k if failure is None else self._k - 1  # a failed tick has no state
-        rows, timed = self._rows[:k + 1].copy(), self._timed[:k + 1].copy()
-        cmd = self._cmd[:k + 1].copy()
-        cmd[k] = cmd[k - 1] if k else 0.0
-        timed[k, 1] = self._payload
-        signals = {name: rows[:, i] for i, name in enumerate(SIGNALS)}
-        extra = {"theta_target": timed[:, 0], "spool_cmd": cmd,
-                 "payload": timed[:, 1], "root_moment": timed[:, 2], "y": timed[:, 3]}
-        t, boom, pin = self._frames
+        rec = self._recorder
+        if failure is None:  # the last tick, recorded but not held: the last command repeated
+            self._record(k, rec.views.read[k - 1, 0] if k else 0.0)
         kind = None if failure is None else (
             "end_stop" if isinstance(failure, StrokeError) else "diverged")
-        return Trajectory(
-            signals=signals, extra=extra, theta0=ep.theta0,
-            theta_final=ep.timeline.moves[0].theta, duration=ep.duration, plant=plant.name,
-            controller=controller, gains={}, params=self.params.flat(),
+        return rec.trajectory(
+            k, theta0=ep.theta0, theta_final=ep.timeline.moves[0].theta, duration=ep.duration,
+            plant=plant.name, controller=controller, gains={}, params=self.params.flat(),
             steps=k * self._n_steps, wall_time_s=0.0,
             cavitation_time_s=float(plant.cavitation_time),
-            failure=None if failure is None else str(failure),
-            meta={"frames": {"t": np.array(t), "boom": np.array(boom), "pin": np.array(pin),
-                             "base": self._base},
-                  "compiled": bool(plant.compiled), "batch": 1, "failure_kind": kind,
+            failure=None if failure is None else str(failure), timeline=ep.timeline,
+            meta={"compiled": bool(plant.compiled), "batch": 1, "failure_kind": kind,
                   "end_stop_time_s": plant.end_stop_time,
                   "end_stop_energy_j": plant.end_stop_energy,
-                  "hydraulic_energy_j": plant.hydraulic_energy},
-            timeline=ep.timeline)
+                  "hydraulic_energy_j": plant.hydraulic_energy})
 
     # --- pickling: the plant is rebuilt (MjModel/MjData views, compiled addresses) ------------
     def __getstate__(self) -> dict[str, Any]:
