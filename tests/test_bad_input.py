@@ -184,11 +184,11 @@ def test_a_failed_min_move_time_side_run_is_null_with_a_note(monkeypatch):
             return type("Obs", (), {"t": 0.001 * self.ticks, "theta": 0.5})()
 
     monkeypatch.setattr(simulate, "make_plant", Diverging)
-    simulate._min_move_time.cache_clear()
+    simulate._fully_open_move_time.cache_clear()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        value = simulate.min_move_time(Params(), "mujoco", 0.5, 1.0, 1.0)
-    simulate._min_move_time.cache_clear()
+        value = simulate.fully_open_move_time(Params(), "mujoco", 0.5, 1.0, 1.0)
+    simulate._fully_open_move_time.cache_clear()
     assert value is None
     texts = [str(w.message) for w in caught]
     assert texts == ["min_move_time_s is null: the fully open valve's side run (28.65 -> 57.3 "
@@ -200,7 +200,7 @@ def test_a_side_run_failure_reaches_the_runs_json_not_a_traceback(capsys, monkey
     from mjflex import simulate
 
     note = "min_move_time_s is null: the fully open valve's side run failed: diverged"
-    monkeypatch.setattr(simulate, "_min_move_time", lambda *args: (None, note))
+    monkeypatch.setattr(simulate, "_fully_open_move_time", lambda *args: (None, note))
     code, out, err = run(capsys, "simulate", "--preset", "realistic", *FAST, "--json", "-")
     rec = json.loads(out)
     assert code == 0 and rec["min_move_time_s"] is None, err
@@ -539,7 +539,8 @@ STROKE = [d / 10 for d in range(155, 896)]  # every 0.1 deg of the 15-90 deg str
 
 
 def test_every_tenth_of_a_degree_is_a_scenarios_first_target(tmp_path):
-    from mjflex.cli import _scenario_file_specs, _spec_from_args, params_from_args
+    from mjflex.cli.common import load_scenario, params_from_args, spec_from_args
+    from mjflex.cli.study import _scenario_file_specs
 
     # the old degree -> radian -> degree -> radian trip changes 38 of them (40.7, 45.2, ...)
     trips = [d for d in STROKE
@@ -551,7 +552,7 @@ def test_every_tenth_of_a_degree_is_a_scenarios_first_target(tmp_path):
         path.write_text(f"duration = 1.0\n[[moves]]\nat = 0.0\ntheta = {d:.1f}\n")
         for command in ("simulate", "sweep"):
             args = parser.parse_args([command, "--plant", "analytic", "--scenario", str(path)])
-            spec = _spec_from_args(args, params_from_args(args))  # validates, raises if not
+            spec = spec_from_args(args, params_from_args(args), load_scenario(args))  # validates
             assert spec.theta_final == spec.timeline.moves[0].theta == math.radians(d)
         args = parser.parse_args(["reproduce", "--out", str(tmp_path), "--scenario", str(path)])
         args.explicit_duration, args.duration = False, 5.0

@@ -125,3 +125,107 @@ def test_the_console_script_asks_for_one_blas_thread_unless_told(monkeypatch):
 
     assert os.environ["OPENBLAS_NUM_THREADS"] == "1"
     assert os.environ["MKL_NUM_THREADS"] == "3"
+
+
+# --- the registries (mjflex.registry): what each entry says is what its class does ----------
+
+
+@pytest.mark.parametrize("name", ["backstepping", "sliding-mode", "open-loop", "crane"])
+def test_each_controller_entry_says_what_its_controller_takes(name):
+    import dataclasses
+
+    from mjflex.registry import CONTROLLERS
+    from mjflex.simulate import RunSpec, make_controller
+
+    entry = CONTROLLERS[name]
+    controller = make_controller(RunSpec(controller=name))
+    assert type(controller) is entry.factory_callable()
+    assert hasattr(controller, "compiled_law") == entry.tick_loop
+    fields = {f.name for f in dataclasses.fields(controller.config)}
+    assert {"poles", "observer", "identify"} <= fields if entry.surface else not (
+        {"poles", "observer", "identify"} & fields)
+    for option, value, takes in (("ei_scale", 0.95, entry.ei_scale),
+                                 ("spool", 1e-4, entry.spool)):
+        spec = RunSpec(controller=name, options={option: value})
+        if takes:
+            make_controller(spec)
+        else:
+            with pytest.raises(ValueError, match=f"unknown {name} option '{option}'"):
+                make_controller(spec)
+
+
+def test_each_plant_entry_makes_its_plant_and_only_the_papers_join_its_verdicts():
+    from mjflex import Params, registry
+    from mjflex.plants import make_plant
+    from mjflex.scenarios import paper_scenarios
+    from mjflex.simulate import RunSpec
+
+    for name, entry in registry.PLANTS.items():
+        plant = make_plant(name, Params())
+        assert type(plant) is registry.load_factory(entry.factory)
+        assert RunSpec(plant=name).estimation() == (entry.estimates, entry.estimates)
+    assert registry.PAPER_PLANTS == ("mujoco", "analytic")
+    assert {run.spec.plant for sc in paper_scenarios() for run in sc.runs} == {"mujoco",
+                                                                             "analytic"}
+    with pytest.raises(ValueError, match="plant must be one of mujoco, analytic, got 'lego'"):
+        make_plant("lego", Params())
+    assert registry.default_controller("paper") == "backstepping"
+    assert registry.default_controller("realistic") == "crane"
+
+
+def test_a_new_controller_and_plant_are_one_registry_entry_each(capsys, monkeypatch):
+    # the parser's choices, simulate and make_plant read the registry; reproduce's paper
+    # scenarios stay on the paper's two plants
+    from mjflex import registry
+    from mjflex.scenarios import paper_scenarios
+
+    monkeypatch.setitem(registry._CONTROLLERS, "step", registry.ControllerEntry(
+        "step", "mjflex.controllers.open_loop:OpenLoopStep", "a test entry", spool=True))
+    monkeypatch.setitem(registry._PLANTS, "one-mode", registry.PlantEntry(
+        "one-mode", "mjflex.plants.analytic_plant:AnalyticPlant", "a test entry"))
+    code, out, err = run(capsys, "simulate", "--controller", "step", "--plant", "one-mode",
+                         "--spool", "2e-5", "--duration", "0.05", "--json", "-")
+    assert code == 0, err
+    rec = json.loads(out)
+    assert rec["params"]["plant"] == "analytic" and rec["params"]["open_loop_spool_m"] == 2e-5
+    with pytest.raises(SystemExit):
+        main(["simulate", "--help"])
+    assert "{backstepping,sliding-mode,open-loop,crane,step}" in capsys.readouterr().out
+    assert {run.spec.plant for sc in paper_scenarios() for run in sc.runs} == {"mujoco",
+                                                                             "analytic"}
+
+
+def test_the_fully_open_move_time_on_a_model_is_the_single_booms_on_its_mjcf():
+    # one definition (mjflex.simulate.fully_open_move_time) for the single boom and any model:
+    # on the single boom's own MJCF it is the single boom's, to the tick (README: 1.57 s at
+    # 400 kg on realistic)
+    import math
+    from pathlib import Path
+
+    from mjflex.presets import preset_params
+    from mjflex.simulate import fully_open_move_time
+
+    p = preset_params("realistic")
+    model = Path(__file__).resolve().parents[1] / "models" / "flexarm.xml"
+    a, b = math.radians(30.0), math.radians(60.0)
+    single = fully_open_move_time(p, "mujoco", a, b, 4.0)
+    assert single == pytest.approx(1.57, abs=0.005)
+    assert fully_open_move_time(p, "mujoco", a, b, 4.0, model=model) == single
+    with pytest.warns(RuntimeWarning, match="a model runs on the mujoco plant"):
+        assert fully_open_move_time(p, "analytic", a, b, 4.0, model=model) is None
+
+
+@pytest.mark.parametrize("command", ["simulate", "sweep"])
+def test_a_scenario_file_is_read_once(capsys, monkeypatch, tmp_path, command):
+    import mjflex.timeline as timeline
+
+    path = tmp_path / "two.toml"
+    path.write_text("duration = 0.1\n[[moves]]\nat = 0.0\ntheta = 40.0\n[[moves]]\nat = 0.05\n"
+                    "theta = 35.0\n")
+    reads = []
+    read = timeline.load_scenario
+    monkeypatch.setattr(timeline, "load_scenario", lambda p: reads.append(p) or read(p))
+    code, _, err = run(capsys, command, "--plant", "analytic", "--scenario", str(path),
+                       "--quiet")
+    assert code == 0, err
+    assert reads == [str(path)]

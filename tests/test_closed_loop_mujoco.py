@@ -55,10 +55,10 @@ def _run(over=None, **spec):
 
 def _fastest(params: Params) -> float:
     """The fully open valve's time from rest at 30° to the 2 % band's edge (59.4°) on the
-    MuJoCo plant (mjflex.simulate.min_move_time): a lower bound of any settling time."""
-    from mjflex.simulate import min_move_time
+    MuJoCo plant (mjflex.simulate.fully_open_move_time): a lower bound of any settling time."""
+    from mjflex.simulate import fully_open_move_time
 
-    return min_move_time(params, "mujoco", TH0, THF - 0.02 * (THF - TH0), 2.0)
+    return fully_open_move_time(params, "mujoco", TH0, THF - 0.02 * (THF - TH0), 2.0)
 
 
 def _as_measured(res, **measured):

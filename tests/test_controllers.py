@@ -194,11 +194,11 @@ SETTLING_MARGIN, OVERSHOOT_MARGIN, REVERSAL_MARGIN = 0.05, 1.0, 0.21
 
 def _fastest(over: dict) -> float:
     """The fully open valve's time from rest at 30° to the 2 % band's edge (59.4°) on the
-    analytic plant (mjflex.simulate.min_move_time): a lower bound of any settling time."""
-    from mjflex.simulate import min_move_time
+    analytic plant (mjflex.simulate.fully_open_move_time): a lower bound of any settling time."""
+    from mjflex.simulate import fully_open_move_time
 
     edge = THF - 0.02 * (THF - TH0)
-    return min_move_time(Params().replace(**over), "analytic", TH0, edge, 2.0)
+    return fully_open_move_time(Params().replace(**over), "analytic", TH0, edge, 2.0)
 
 
 def _as_measured(m, key, over):

@@ -28,8 +28,8 @@ from mjflex.hydraulics.sizing import (
     flow_gain_from_rating,
     luff_move_time,
     luff_velocity,
-    min_move_time,
     rated_flow,
+    rigid_arm_move_time,
 )
 from mjflex.hydraulics.spool import (
     FIRST_ORDER,
@@ -214,10 +214,10 @@ def test_move_time_under_a_constant_force_is_stroke_over_speed():
 @pytest.mark.parametrize("payload", [0.0, 400.0, 600.0])
 def test_realistic_valve_moves_30_to_60_deg_in_1_to_2_s(payload):
     p = preset_params("realistic").replace(payload=payload)
-    assert 1.0 < min_move_time(p, math.radians(30), math.radians(60)) < 2.0
+    assert 1.0 < rigid_arm_move_time(p, math.radians(30), math.radians(60)) < 2.0
     # the paper's 600 MPa supply with k_q = 0.0063 and a 1 mm spool: ~15 x faster
-    assert min_move_time(Params().replace(payload=payload), math.radians(30),
-                         math.radians(60)) < 0.1
+    assert rigid_arm_move_time(Params().replace(payload=payload), math.radians(30),
+                               math.radians(60)) < 0.1
 
 
 # --- relief valves, pump, counterbalance ------------------------------------------------------

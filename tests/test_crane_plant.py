@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from helpers import HeldValve, assert_within_stop_compliance
 
-from mjflex.hydraulics.sizing import min_move_time
+from mjflex.hydraulics.sizing import rigid_arm_move_time
 from mjflex.params import Params
 from mjflex.plants.mujoco_plant import MujocoPlant
 from mjflex.presets import preset_params
@@ -77,5 +77,5 @@ def test_the_realistic_valve_held_open_moves_30_to_60_deg_in_1_to_2_s(payload):
                    theta0=math.radians(30), theta_final=math.radians(60), duration=2.5)
     reached = traj.t[np.argmax(traj.theta >= math.radians(60))]
     assert 1.0 <= reached <= 2.0
-    estimate = min_move_time(p, math.radians(30), math.radians(60))
+    estimate = rigid_arm_move_time(p, math.radians(30), math.radians(60))
     assert estimate <= reached <= 1.1 * estimate

@@ -77,10 +77,28 @@ def test_version(capsys):
     assert capsys.readouterr().out.strip() == f"mjflex {mjflex.__version__}"
 
 
-def test_cli_choices_match_the_simulation():
-    from mjflex import cli, simulate
+def _choices(parser, command: str, dest: str) -> tuple:
+    (action,) = [a for a in parser.commands[command]._actions if a.dest == dest]
+    return tuple(action.choices)
 
-    assert cli.CONTROLLERS == simulate.CONTROLLERS and cli.PLANTS == simulate.PLANTS
+
+def test_the_parsers_choices_are_the_registrys():
+    from mjflex import registry, simulate
+    from mjflex.cli import build_parser
+
+    parser = build_parser()
+    controllers, plants = tuple(registry.CONTROLLERS), tuple(registry.PLANTS)
+    assert controllers == ("backstepping", "sliding-mode", "open-loop", "crane")
+    assert plants == ("mujoco", "analytic")
+    for command in ("simulate", "sweep", "bench", "robustness"):
+        assert _choices(parser, command, "controller") == controllers, command
+    for command in ("simulate", "sweep"):
+        assert _choices(parser, command, "plant") == plants, command
+    # one registry each: the simulation's names are the same objects
+    assert simulate.CONTROLLERS is registry.CONTROLLERS and simulate.PLANTS is registry.PLANTS
+    from mjflex import plants as plants_module
+
+    assert plants_module.PLANTS is registry.PLANTS
 
 
 def test_params_json_lists_every_field(capsys):

@@ -31,9 +31,9 @@ from mjflex.metrics import compute_metrics
 from mjflex.params import Params
 from mjflex.plants.mujoco_plant import MujocoPlant
 from mjflex.rollout import RolloutTask, rollout_many
-from mjflex.simulate import RunResult, RunSpec, record
+from mjflex.simulate import RunResult, RunSpec, fully_open_move_time, record
 
-__all__ = ["ModelOpenLoop", "step_spool", "run_model", "model_record", "min_move_time"]
+__all__ = ["ModelOpenLoop", "step_spool", "spool_toward", "run_model", "model_record"]
 
 
 def step_spool(plant: MujocoPlant, theta0: float, theta_final: float, force: float,
@@ -58,6 +58,33 @@ def step_spool(plant: MujocoPlant, theta0: float, theta_final: float, force: flo
                          f"move its load {force:g} N in that direction")
     x = abs(dy) / travel_time / (c["flow_gain"] * math.sqrt(head / (a1**3 + a2**3)))
     return sign * min(x + c["valve_deadband"], c["spool_max"])
+
+
+def spool_toward(plant: MujocoPlant, obs: Observation, target: float, opening: float) -> float:
+    """The first cylinder's spool that drives the root joint from where ``obs`` has it toward
+    ``target``.
+
+    Parameters
+    ----------
+    plant : MujocoPlant
+        The plant on a model.
+    obs : Observation
+        Its state now (``y``: the first cylinder's length [m], ``theta``: the root joint [rad]).
+    target : float
+        The root joint's target [rad].
+    opening : float
+        The opening [m]; its sign is ignored.
+
+    Returns
+    -------
+    float
+        ``±|opening|`` [m]: the sign that changes the cylinder's length toward its length at
+        ``target`` (the model's kinematics with the other joints as they are), or the sign of
+        the move where the length does not change.
+    """
+    dy = _length_at(plant, target) - obs.y
+    sign = 1.0 if target >= obs.theta else -1.0
+    return math.copysign(abs(opening), dy if dy != 0.0 else sign)
 
 
 def _length_at(plant: MujocoPlant, theta: float) -> float:
@@ -110,8 +137,7 @@ class ModelOpenLoop:
         c = self.plant.cylinders[0]
         force = obs.p1 * c["area_bore"] - obs.p2 * c["area_rod"]
         if self.opening is not None:
-            dy = _length_at(self.plant, target) - obs.y
-            spool = math.copysign(abs(self.opening), dy if dy != 0.0 else sign)
+            spool = spool_toward(self.plant, obs, target, self.opening)
         else:
             spool = step_spool(self.plant, obs.theta, target, force, self.travel_time)
         self._state[:] = (spool, target, sign, 0.0)
@@ -132,26 +158,6 @@ class ModelOpenLoop:
     def gains(self) -> dict[str, Any]:
         return {"open_loop_spool_m": self.spool, "travel_time_s": self.travel_time,
                 "open_loop_cylinder": self.plant.cylinder_names[0]}
-
-
-def min_move_time(source: str | Path, params: Params | None, theta0: float, target: float,
-                  limit: float) -> float | None:
-    """``min_move_time_s`` on a model (:func:`mjflex.simulate.min_move_time`'s definition): the
-    time [s] from rest at ``theta0`` until the root joint first reaches ``target`` with the
-    first cylinder's valve commanded fully open (±spool_max) toward it, the others holding;
-    ``None`` if it does not get there within ``limit`` s or runs into a stop first."""
-    plant = MujocoPlant(params, model=source)
-    obs = plant.reset(theta0)
-    sign = 1.0 if target >= theta0 else -1.0
-    dy = _length_at(plant, target) - obs.y
-    spool = math.copysign(float(plant.cylinders[0]["spool_max"]), dy if dy != 0.0 else sign)
-    for _ in range(int(round(limit * plant.params.sim.control_rate))):
-        obs = plant.advance(spool)
-        if (obs.theta - target) * sign >= 0.0:
-            return float(obs.t)
-        if plant.end_stop_time > 0.0:
-            return None
-    return None
 
 
 def run_model(source: str | Path, params: Params | None = None, *, theta0: float | None = None,
@@ -183,8 +189,9 @@ def run_model(source: str | Path, params: Params | None = None, *, theta0: float
                    theta_final=theta_final, duration=duration, compiled=compiled,
                    options={} if spool is None else {"spool": spool}, preset=preset)
     metrics = compute_metrics(traj)
-    metrics["min_move_time_s"] = (min_move_time(source, params, theta0, theta_final, duration)
-                                  if preset == "realistic" else None)
+    metrics["min_move_time_s"] = (
+        fully_open_move_time(params, "mujoco", theta0, theta_final, duration, model=source)
+        if preset == "realistic" else None)
     return RunResult(spec, traj, metrics)
 
 

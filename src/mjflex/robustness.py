@@ -32,6 +32,7 @@ from typing import Any
 
 from mjflex.params import Params
 from mjflex.presets import preset_params
+from mjflex.registry import controller_entry
 from mjflex.simulate import RunResult, RunSpec
 from mjflex.timeline import Move, PayloadChange, Timeline, TipForce
 
@@ -118,7 +119,7 @@ def _suite(preset: str, controller: str, quick: bool) -> list[Case]:
         add(_case("noise", f"sensor_noise {level:g}, resolution {level:g}",
                   base.replace(sensor_noise=level, sensor_resolution=level, seed=1), preset, c,
                   30, [(0.0, 60)]))
-    if controller == "crane":
+    if controller_entry(controller).ei_scale:
         for scale in (0.95, 1.05):
             add(_case("ei", f"controller believes EI x {scale:g}", base, preset, c, 30,
                       [(0.0, 60)], options={"ei_scale": scale}))
@@ -194,11 +195,11 @@ def judge(case: Case, result: RunResult | str) -> dict[str, Any]:
         prev = spec.theta0 if i == 0 else spec.moves().moves[i - 1].theta
         seg_mmt = mmt if i == 0 else None
         if seg_mmt is None:
-            from mjflex.simulate import min_move_time
+            from mjflex.simulate import fully_open_move_time
 
-            seg_mmt = min_move_time(spec.params, spec.plant, prev, start, spec.duration)
+            seg_mmt = fully_open_move_time(spec.params, spec.plant, prev, start, spec.duration)
         if seg_mmt is None:
-            why.append(f"segment {i}: no fully open reference (min_move_time)")
+            why.append(f"segment {i}: no fully open reference (fully_open_move_time)")
             continue
         limit = LIMITS["settle_factor"] * seg_mmt + LIMITS["settle_offset_s"]
         if spec.preset == "paper":
@@ -283,6 +284,9 @@ def table(rows: list[dict[str, Any]], title: str) -> str:
 
 
 def with_controller(cases: list[Case], controller: str) -> list[Case]:
-    """The same cases for another controller (its own options dropped)."""
-    return [replace(c, spec=replace(c.spec, controller=controller, options={})) for c in cases
-            if not (controller != "crane" and c.cls == "ei")]
+    """The same cases for another controller, their options dropped (the ``ei`` class only
+    for a controller that takes ``ei_scale``, with it: :data:`mjflex.registry.CONTROLLERS`)."""
+    takes_ei = controller_entry(controller).ei_scale
+    return [replace(c, spec=replace(c.spec, controller=controller,
+                                    options=dict(c.spec.options) if c.cls == "ei" else {}))
+            for c in cases if takes_ei or c.cls != "ei"]

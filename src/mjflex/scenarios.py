@@ -1,8 +1,9 @@
 """The paper's scenarios (Figs. 4-8) and the robustness grid, as data, with their verdicts.
 
 Each :class:`Scenario` names its runs (a label and a :class:`~mjflex.simulate.RunSpec`, each on
-both plants unless stated), the paper's claim in a few words, and a verdict computed from the
-measured metrics. ``mjflex reproduce`` runs them all (:mod:`mjflex.reproduce`).
+the paper's two plants, :data:`mjflex.registry.PAPER_PLANTS`, unless stated), the paper's claim
+in a few words, and a verdict computed from the measured metrics. ``mjflex reproduce`` runs them
+all (:mod:`mjflex.reproduce`).
 """
 
 from __future__ import annotations
@@ -14,7 +15,8 @@ from typing import Any
 
 from mjflex.controllers import CASE_A, CASE_B
 from mjflex.params import Params
-from mjflex.simulate import PLANTS, RunSpec
+from mjflex.registry import PAPER_PLANTS
+from mjflex.simulate import RunSpec
 
 __all__ = ["ScenarioRun", "Scenario", "paper_scenarios", "GRID_PAYLOADS", "GRID_BETAS"]
 
@@ -42,7 +44,8 @@ class Scenario:
 
 
 def _both(label: str, spec: RunSpec) -> list[ScenarioRun]:
-    return [ScenarioRun(f"{label} / {plant}", replace(spec, plant=plant)) for plant in PLANTS]
+    return [ScenarioRun(f"{label} / {plant}", replace(spec, plant=plant))
+            for plant in PAPER_PLANTS]
 
 
 def _ts(m: Metrics) -> float:
@@ -66,7 +69,7 @@ def _verdict(checks: list[tuple[bool, str]]) -> tuple[str, str]:
 
 def _fig4(m: dict[str, Metrics]) -> tuple[str, str]:
     checks = []
-    for plant in PLANTS:
+    for plant in PAPER_PLANTS:
         r = m[f"valve step / {plant}"]["residual_vibration_m"]
         checks.append((r > 0.05, f"{plant}: tip still swings {r * 1e3:.0f} mm p-p in the 5th s"))
     return _verdict(checks)
@@ -74,7 +77,7 @@ def _fig4(m: dict[str, Metrics]) -> tuple[str, str]:
 
 def _fig5(m: dict[str, Metrics]) -> tuple[str, str]:
     checks = []
-    for plant in PLANTS:
+    for plant in PAPER_PLANTS:
         a, b = m[f"case A / {plant}"], m[f"case B / {plant}"]
         checks.append((_ts(a) < 1.5 and _ts(b) < 1.5,
                        f"{plant}: A {_fmt_ts(a)}, B {_fmt_ts(b)} (< 1.5 s)"))
@@ -89,7 +92,7 @@ def _fig5(m: dict[str, Metrics]) -> tuple[str, str]:
 
 def _robust(m: dict[str, Metrics], prefix: str) -> list[tuple[bool, str]]:
     checks = []
-    for plant in PLANTS:
+    for plant in PAPER_PLANTS:
         lo, hi = m[f"{prefix} m_p 0 / {plant}"], m[f"{prefix} m_p 600 / {plant}"]
         checks.append((_ts(lo) < 3.0 and _ts(hi) < 3.0,
                        f"{plant}: m_p 0 {_fmt_ts(lo)}, 600 {_fmt_ts(hi)} (< 3 s)"))
@@ -105,7 +108,7 @@ def _fig6(m: dict[str, Metrics]) -> tuple[str, str]:
 def _fig8(m: dict[str, Metrics]) -> tuple[str, str]:
     # The claim is comparative: the hybrid controller (Fig. 6) beats direct sliding mode.
     checks = []
-    for plant in PLANTS:
+    for plant in PAPER_PLANTS:
         for mp in ("0", "600"):
             h, d = m[f"hybrid m_p {mp} / {plant}"], m[f"direct m_p {mp} / {plant}"]
             worse = _ts(d) > _ts(h) and d["overshoot_pct"] > h["overshoot_pct"]

@@ -20,23 +20,24 @@ from typing import Any
 
 import numpy as np
 
-from mjflex.controllers import CASE_A, DirectSlidingMode, HybridBackstepping, OpenLoopStep
+from mjflex.controllers import CASE_A
 from mjflex.controllers.base import Controller
 from mjflex.controllers.surface import check_poles
 from mjflex.hydraulics import CylinderGeometry
 from mjflex.metrics import compute_metrics
 from mjflex.params import Params
 from mjflex.plants import check_in_stroke, make_plant
+from mjflex.registry import CONTROLLERS, PLANTS, controller_entry, plant_entry
 from mjflex.rollout import SIGNALS, RolloutTask, Trajectory, rollout_many
 from mjflex.timeline import Timeline, TipForce, single_move
 
 __all__ = ["CONTROLLERS", "PLANTS", "RunSpec", "RunResult", "make_controller", "run",
-           "run_batch", "record", "summary_line",
+           "run_batch", "record", "summary_line", "fully_open_move_time", "wants_min_move_time",
            "write_csv", "jsonable", "check_size", "trajectory_bytes", "MAX_DURATION_S",
            "MEMORY_BUDGET_BYTES", "MAX_PHYSICS_STEPS"]
 
-CONTROLLERS = ("backstepping", "sliding-mode", "open-loop", "crane")
-PLANTS = ("mujoco", "analytic")
+# CONTROLLERS and PLANTS are the registries of mjflex.registry (the names, and what each takes),
+# imported above and exported here for the callers that read them from this module.
 
 
 @dataclass(frozen=True)
@@ -62,25 +63,24 @@ class RunSpec:
         return self.timeline if self.timeline is not None else single_move(self.theta_final)
 
     def estimation(self) -> tuple[bool, bool]:
-        """(observer, identify) with the plant-dependent defaults resolved."""
-        auto = self.plant == "mujoco"
+        """(observer, identify) with the plant-dependent defaults resolved (on where the
+        plant's registry entry says ``estimates``)."""
+        entry = PLANTS.get(self.plant)
+        auto = entry is not None and entry.estimates
         return (auto if self.observer is None else self.observer,
                 auto if self.identify is None else self.identify)
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field."""
-        if self.controller not in CONTROLLERS:
-            raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, "
-                             f"got {self.controller!r}")
-        if self.plant not in PLANTS:
-            raise ValueError(f"plant must be one of {', '.join(PLANTS)}, got {self.plant!r}")
+        controller = controller_entry(self.controller)
+        plant_entry(self.plant)
         if not (self.duration > 0.0 and math.isfinite(self.duration)):
             raise ValueError(f"duration must be > 0 s, got {self.duration:g}")
         tick = 1.0 / self.params.sim.control_rate
         if self.duration < tick:
             raise ValueError(f"duration must span at least one control tick ({tick:g} s), "
                              f"got {self.duration:g}")
-        if self.controller != "open-loop":
+        if controller.surface:
             check_poles(self.poles)
         geom = CylinderGeometry.from_params(self.params.boom, self.params.hydraulics)
         timeline = self.moves()
@@ -105,54 +105,96 @@ class RunResult:
 
 
 def make_controller(spec: RunSpec) -> Controller:
-    """The controller a spec names, with its options."""
-    if spec.controller == "open-loop":
-        return OpenLoopStep(**spec.options)
-    if spec.controller == "crane":
-        from mjflex.controllers.crane import CraneController
-
-        return CraneController(**spec.options)
+    """The controller a spec names (its :data:`~mjflex.registry.CONTROLLERS` entry), with its
+    options; a sliding-surface controller also gets the spec's poles, observer and identify."""
+    entry = controller_entry(spec.controller)
+    factory = entry.factory_callable()
+    if not entry.surface:
+        return factory(**spec.options)
     observer, identify = spec.estimation()
-    opts = {"observer": observer, "identify": identify, **spec.options}
-    if spec.controller == "backstepping":
-        return HybridBackstepping(spec.poles, **opts)
-    if spec.controller == "sliding-mode":
-        return DirectSlidingMode(spec.poles, **opts)
-    raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {spec.controller!r}")
+    return factory(spec.poles, **{"observer": observer, "identify": identify, **spec.options})
 
 
-def min_move_time(params: Params, plant: str, theta0: float, target: float,
-                  limit: float) -> float | None:
-    """DESIGN's ``min_move_time_s``: the time [s] the plant takes from rest at ``theta0`` to
-    first reach ``target`` [rad] with the valve commanded fully open (±``spool_max``) toward it,
-    simulated on the same plant (the fastest any valve command can get there); ``None`` if it
-    does not get there within ``limit`` seconds (or runs into a stop first). Cached per
-    parameter set and move.
+def fully_open_move_time(params: Params | None, plant: str, theta0: float, target: float,
+                         limit: float, *, model: str | Path | None = None) -> float | None:
+    """DESIGN's ``min_move_time_s``, simulated: the time the plant takes from rest to the
+    target with the valve held fully open toward it (the fastest any valve command gets there).
 
+    Parameters
+    ----------
+    params : Params or None
+        The plant's parameters (None: the defaults; on a model, those of every cylinder
+        parameter the model does not declare).
+    plant : str
+        A name of :data:`~mjflex.registry.PLANTS` (``"mujoco"`` with ``model``).
+    theta0, target : float
+        The start, at rest, and the target of the (root) joint [rad].
+    limit : float
+        How long the side run may take [s].
+    model : str or Path, optional
+        An MJCF with declared cylinders (:class:`~mjflex.plants.mujoco_plant.MujocoPlant` on
+        it): the first cylinder's valve opens fully toward the root joint's target, the others
+        hold; None: the single boom.
+
+    Returns
+    -------
+    float or None
+        The time [s] the joint first reaches ``target``, on the same plant and parameters as
+        the run it belongs to; ``None`` if it does not get there within ``limit`` seconds or
+        runs into a stroke end first. Cached per parameter set and move (not on a model: its
+        file may change).
+
+    Notes
+    -----
     A side run that cannot be simulated (it diverges, leaves the stroke, or the plant refuses
     the set-up) is ``None`` too, never an exception: the run it belongs to is reported whole,
-    and a ``RuntimeWarning`` says why (the CLI puts it in the run's ``warnings``)."""
-    value, note = _min_move_time(params, plant, theta0, target, limit)
+    and a ``RuntimeWarning`` says why (the CLI puts it in the run's ``warnings``).
+    Not :func:`mjflex.hydraulics.sizing.rigid_arm_move_time`, the quasi-static estimate the
+    valve was sized with.
+    """
+    if model is None:
+        value, note = _fully_open_move_time(params, plant, theta0, target, limit)
+    else:
+        value, note = _side_run(params, plant, theta0, target, limit, model)
     if note:
         warnings.warn(note, RuntimeWarning, stacklevel=2)
     return value
 
 
 @functools.lru_cache(maxsize=512)
-def _min_move_time(params: Params, plant: str, theta0: float, target: float,
-                   limit: float) -> tuple[float | None, str]:
-    """:func:`min_move_time`'s value and, when it is ``None`` because the side run failed, why."""
+def _fully_open_move_time(params: Params | None, plant: str, theta0: float, target: float,
+                          limit: float) -> tuple[float | None, str]:
+    """:func:`fully_open_move_time`'s value on the single boom and, when it is ``None`` because
+    the side run failed, why."""
+    return _side_run(params, plant, theta0, target, limit)
+
+
+def _side_run(params: Params | None, plant: str, theta0: float, target: float, limit: float,
+              model: str | Path | None = None) -> tuple[float | None, str]:
     from mjflex.interface import SimulationError
 
     what = (f"min_move_time_s is null: the fully open valve's side run "
             f"({math.degrees(theta0):.4g} -> {math.degrees(target):.4g} deg)")
     t = 0.0
+    sign = 1.0 if target >= theta0 else -1.0
     try:
-        sim = make_plant(plant, params)
-        obs = sim.reset(theta0)
-        sign = 1.0 if target >= theta0 else -1.0
-        spool = sign * params.hydraulics.spool_max
-        for _ in range(int(round(limit * params.sim.control_rate))):
+        if model is None:
+            params = Params() if params is None else params
+            sim = make_plant(plant, params)
+            obs = sim.reset(theta0)
+            spool = sign * params.hydraulics.spool_max
+            rate = params.sim.control_rate
+        else:
+            if plant != "mujoco":
+                raise ValueError(f"a model runs on the mujoco plant, got plant {plant!r}")
+            from mjflex.model_sim import spool_toward
+            from mjflex.plants.mujoco_plant import MujocoPlant
+
+            sim = MujocoPlant(params, model=model)
+            obs = sim.reset(theta0)
+            spool = spool_toward(sim, obs, target, float(sim.cylinders[0]["spool_max"]))
+            rate = sim.params.sim.control_rate
+        for _ in range(int(round(limit * rate))):
             obs = sim.advance(spool)
             t = float(obs.t)
             if (obs.theta - target) * sign >= 0.0:
@@ -165,9 +207,11 @@ def _min_move_time(params: Params, plant: str, theta0: float, target: float,
 
 
 def wants_min_move_time(spec: RunSpec) -> bool:
-    """Whether a run reports ``min_move_time_s`` (required on crane runs, DESIGN): the crane
-    controller's runs and every run on the realistic preset."""
-    return spec.controller == "crane" or spec.preset == "realistic"
+    """Whether a run reports ``min_move_time_s`` (:func:`fully_open_move_time`; required on
+    crane runs, DESIGN): the runs of a controller whose registry entry says
+    ``reports_min_move_time`` (the crane controller) and every run on the realistic preset."""
+    entry = CONTROLLERS.get(spec.controller)
+    return (entry is not None and entry.reports_min_move_time) or spec.preset == "realistic"
 
 
 def _task(spec: RunSpec) -> RolloutTask:
@@ -179,7 +223,8 @@ def _task(spec: RunSpec) -> RolloutTask:
 def _metrics(spec: RunSpec, traj: Trajectory) -> dict[str, Any]:
     metrics = compute_metrics(traj)
     metrics["min_move_time_s"] = (
-        min_move_time(spec.params, spec.plant, spec.theta0, spec.theta_final, spec.duration)
+        fully_open_move_time(spec.params, spec.plant, spec.theta0, spec.theta_final,
+                             spec.duration)
         if wants_min_move_time(spec) else None)
     return metrics
 
@@ -201,7 +246,8 @@ def _threaded(spec: RunSpec) -> bool:
         controller = make_controller(spec)
     except Exception:  # noqa: BLE001 - a bad spec: reported in its place by the other path
         return False
-    return (spec.plant == "mujoco" and spec.compiled is not False and available()
+    plant = PLANTS.get(spec.plant)
+    return (plant is not None and plant.compiled and spec.compiled is not False and available()
             and hasattr(controller, "compiled_law"))
 
 

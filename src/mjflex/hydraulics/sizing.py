@@ -53,7 +53,7 @@ __all__ = [
     "effective_mass",
     "boom_gravity_moment",
     "boom_inertia",
-    "min_move_time",
+    "rigid_arm_move_time",
 ]
 
 
@@ -215,7 +215,7 @@ def boom_inertia(boom) -> float:
     return boom.mass * boom.length ** 2 / 3.0 + boom.payload * boom.length ** 2
 
 
-def min_move_time(params, theta0: float, theta1: float, steps: int = 2000) -> float:
+def rigid_arm_move_time(params, theta0: float, theta1: float, steps: int = 2000) -> float:
     """:func:`luff_move_time` of a :class:`mjflex.params.Params` [s] (the Python-level
     wrapper: valve opening, supply, Coulomb friction and pump taken from the parameters; the
     viscous friction, b v ≈ 1.3 kN at the realistic preset's 0.33 m/s against an

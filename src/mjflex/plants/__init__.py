@@ -3,8 +3,9 @@
 - :class:`~mjflex.plants.mujoco_plant.MujocoPlant`: the tuned MuJoCo chain and the cylinder;
 - :class:`~mjflex.plants.analytic_plant.AnalyticPlant`: the corrected one-mode arm.
 
-This module only chooses; the interface types live in :mod:`mjflex.interface` (no MuJoCo import)
-and are re-exported here for convenience.
+This module only chooses, by the plant registry (:data:`mjflex.registry.PLANTS`, re-exported here
+as ``PLANTS``); the interface types live in :mod:`mjflex.interface` (no MuJoCo import) and are
+re-exported here for convenience.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from mjflex.interface import (
     check_run,
 )
 from mjflex.params import Params
+from mjflex.registry import PLANTS, plant_entry
 
 if TYPE_CHECKING:
     from mjflex.plants.analytic_plant import AnalyticPlant
@@ -29,8 +31,6 @@ if TYPE_CHECKING:
 __all__ = ["Observation", "Plant", "SimulationError", "StrokeError", "STROKE_MARGIN",
            "check_in_stroke", "check_run", "MujocoPlant", "AnalyticPlant", "make_plant",
            "PLANTS"]
-
-PLANTS = ("mujoco", "analytic")
 
 
 def __getattr__(name: str) -> Any:  # the plant classes, imported when first asked for
@@ -45,11 +45,7 @@ def __getattr__(name: str) -> Any:  # the plant classes, imported when first ask
 
 def make_plant(kind: str, params: Params, compiled: bool | None = None,
                ) -> MujocoPlant | AnalyticPlant:
-    """``"mujoco"`` (``compiled`` as :class:`MujocoPlant`) or ``"analytic"``."""
-    if kind == "mujoco":
-        from mjflex.plants.mujoco_plant import MujocoPlant
-        return MujocoPlant(params, compiled)
-    if kind == "analytic":
-        from mjflex.plants.analytic_plant import AnalyticPlant
-        return AnalyticPlant(params)
-    raise ValueError(f"plant must be one of {', '.join(PLANTS)}, got {kind!r}")
+    """A new plant of the registry's kind ``kind`` (``"mujoco"``, ``compiled`` as
+    :class:`MujocoPlant`, or ``"analytic"``) on ``params``; a ParameterError (a ValueError)
+    naming the valid kinds for any other."""
+    return plant_entry(kind).make(params, compiled)
