@@ -272,9 +272,9 @@ def _worker_setup() -> None:
     :func:`mjflex.plants.mujoco_plant.mujoco_warnings`, not to stderr and MUJOCO_LOG.TXT."""
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, signal.SIG_IGN)
-    from mjflex.plants.mujoco_plant import _capture_mujoco_warnings
+    from mjflex.plants.mjmodel import capture_mujoco_warnings
 
-    _capture_mujoco_warnings()
+    capture_mujoco_warnings()
 
 
 def _captured(fn: Callable[[RunSpec], Any], spec: RunSpec) -> Any:

@@ -67,9 +67,9 @@ class Warnings:
     def install_mujoco_sink() -> None:
         """Send MuJoCo's warnings to :func:`mjflex.plants.mujoco_plant.mujoco_warnings` before any
         model is compiled (instead of stderr and MUJOCO_LOG.TXT in the current folder)."""
-        from mjflex.plants.mujoco_plant import _capture_mujoco_warnings
+        from mjflex.plants.mjmodel import capture_mujoco_warnings
 
-        _capture_mujoco_warnings()
+        capture_mujoco_warnings()
 
     def texts(self) -> list[str]:
         """The distinct warnings so far, each once (with its count if repeated)."""

@@ -46,9 +46,7 @@ cylinder's P1, P2, y, spool and torque; ``q1``, ``q1_dot``, ``tip_deflection`` a
 
 from __future__ import annotations
 
-import copy
 import math
-import threading
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -76,53 +74,38 @@ from mjflex.interface import (
     HydraulicBook,
     Observation,
     SimulationError,
-    check_in_stroke,
     check_run,
 )
-from mjflex.mjcf import chain_layout, tune_chain
+from mjflex.mjcf import chain_layout
 from mjflex.params import ParamError, Params
 from mjflex.plants.cylinders import ModelError, declared_cylinders
 from mjflex.plants.engine import address, make_stepper, step_functions
+from mjflex.plants.frames import BoomDrawing
+from mjflex.plants.mjmodel import (
+    LATEST,
+    MUJOCO_WARNINGS,
+    capture_mujoco_warnings,
+    compile_model,
+    has,
+    is_chain,
+    mujoco_warnings,
+)
 from mjflex.plants.observe import (
-    ANCHOR,
-    BODY,
     CHAIN,
     MODEL,
     NO_FLOAT,
-    SITE,
-    FrameViews,
     ObserveViews,
     TickValues,
-    draw_frame,
     observe,
 )
+from mjflex.plants.rest import RestPose
 from mjflex.plants.stops import StopSpec, compile_with_stops, configure_stops
 
-__all__ = ["MujocoPlant", "BoundViews", "mujoco_warnings"]
+__all__ = ["MujocoPlant", "BoundViews", "mujoco_warnings", "capture_mujoco_warnings"]
 
-_MUJOCO_WARNINGS: list[str] = []  # MuJoCo's warning texts, kept here instead of stdout and
-# MUJOCO_LOG.TXT; a plant's divergence check names the latest. The sink is installed once and
-# holds nothing of any plant.
-_LATEST = threading.local()  # the newest warning raised on this thread (runs go on threads)
 MAX_ELASTIC = 0.5  # rad (or m) on any elastic joint: far beyond any elastic deflection
 MAX_SPEED = 1e3  # rad/s (or m/s) on any dof
-STROKE_MARGIN_MODEL = 0.005  # of a model's stroke: a rest this close to an end is refused
 _HINGE, _SLIDE = int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)
-
-
-def _sink(text: str) -> None:
-    _MUJOCO_WARNINGS.append(text)
-    _LATEST.text = text
-
-
-def _capture_mujoco_warnings() -> None:
-    if mujoco.get_mju_user_warning() is None:
-        mujoco.set_mju_user_warning(_sink)
-
-
-def mujoco_warnings() -> list[str]:
-    """The MuJoCo warnings captured in this process (newest last)."""
-    return _MUJOCO_WARNINGS
 
 
 class BoundViews(NamedTuple):
@@ -139,40 +122,7 @@ class BoundViews(NamedTuple):
     y_hi: np.ndarray
 
 
-def _has(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> bool:
-    return mujoco.mj_name2id(model, kind, name) >= 0
-
-
-def _compile(model: str | Path | mujoco.MjModel | None, params: Params):
-    """(spec or None, the compiled model, its source's name, the chain's tuning or None)."""
-    if model is None:
-        tuning = tune_chain(params)
-        spec = mujoco.MjSpec.from_string(tuning.xml)
-        return spec, spec.compile(), None, tuning
-    if isinstance(model, mujoco.MjModel):
-        return None, copy.deepcopy(model), "<MjModel>", None
-    path = Path(model)
-    if not path.is_file():
-        raise ModelError(f"model {str(path)!r}: no such file")
-    try:
-        spec = mujoco.MjSpec.from_file(str(path))
-        return spec, spec.compile(), str(model), None
-    except ValueError as exc:  # MuJoCo's parse/compile errors, several lines
-        text = "; ".join(line.strip() for line in str(exc).splitlines() if line.strip())
-        raise ModelError(f"model {str(path)!r} does not compile: {text}") from None
-
-
-def _is_chain(model: mujoco.MjModel, links: int) -> bool:
-    """Whether ``model`` is the single boom's chain of ``links`` links (its MJCF names)."""
-    joints = [names.ROOT_JOINT] + [names.flex_joint(i) for i in range(1, links + 1)]
-    bodies = [names.ROOT_BODY, names.PAYLOAD_BODY] + [names.segment_body(i)
-                                                      for i in range(1, links + 1)]
-    return (all(_has(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints)
-            and all(_has(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in bodies)
-            and model.njnt == links + 1)
-
-
-class MujocoPlant(HydraulicBook):
+class MujocoPlant(RestPose, BoomDrawing, HydraulicBook):
     """The MuJoCo plant (module docstring).
 
     Parameters
@@ -221,8 +171,8 @@ class MujocoPlant(HydraulicBook):
                  model: str | Path | mujoco.MjModel | None = None,
                  observation: str | None = None) -> None:
         params = Params() if params is None else params
-        _capture_mujoco_warnings()
-        spec, m, self.source, self.tuning = _compile(model, params)
+        capture_mujoco_warnings()
+        spec, m, self.source, self.tuning = compile_model(model, params)
         self.name = "mujoco" if model is None else "model"
         bad = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"#{j}"
                for j in range(m.njnt) if int(m.jnt_type[j]) not in (_HINGE, _SLIDE)]
@@ -233,7 +183,7 @@ class MujocoPlant(HydraulicBook):
             raise ModelError("the model has no joint")
         self.cylinder_specs = declared_cylinders(m, params)
         payload = (m.body(names.PAYLOAD_BODY).id
-                   if _has(m, mujoco.mjtObj.mjOBJ_BODY, names.PAYLOAD_BODY) else -1)
+                   if has(m, mujoco.mjtObj.mjOBJ_BODY, names.PAYLOAD_BODY) else -1)
         overrides: dict[str, Any] = {}
         if m.opt.timestep != params.sim.timestep:
             overrides["timestep"] = float(m.opt.timestep)
@@ -273,7 +223,7 @@ class MujocoPlant(HydraulicBook):
         self._resolve_joints()
         if observation not in (None, "chain", "model"):
             raise ValueError(f"observation must be 'chain' or 'model', got {observation!r}")
-        chain = _is_chain(m, self.params.boom.links)
+        chain = is_chain(m, self.params.boom.links)
         if observation == "chain" and not chain:
             raise ModelError("observation 'chain' needs the single boom's joints and bodies "
                              f"(theta, flex_1 .. flex_{self.params.boom.links}, payload)")
@@ -293,7 +243,7 @@ class MujocoPlant(HydraulicBook):
         the driven ones, and their addresses."""
         m = self.model
         self.root_joint = (m.joint(names.ROOT_JOINT).id
-                           if _has(m, mujoco.mjtObj.mjOBJ_JOINT, names.ROOT_JOINT) else 0)
+                           if has(m, mujoco.mjtObj.mjOBJ_JOINT, names.ROOT_JOINT) else 0)
         self._root_q = int(m.jnt_qposadr[self.root_joint])
         self._root_v = int(m.jnt_dofadr[self.root_joint])
         stiff = m.jnt_stiffness
@@ -323,7 +273,7 @@ class MujocoPlant(HydraulicBook):
             w, wd = np.zeros(points.size), np.zeros(points.size)
         else:
             seg = proj = w = wd = NO_FLOAT
-        tip_site = m.site("tip").id if _has(m, mujoco.mjtObj.mjOBJ_SITE, "tip") else -1
+        tip_site = m.site("tip").id if has(m, mujoco.mjtObj.mjOBJ_SITE, "tip") else -1
         tip_body = int(m.site_bodyid[tip_site]) if tip_site >= 0 else m.nbody - 1
         fns = step_functions()
         model_kind = self.kind == MODEL
@@ -409,113 +359,6 @@ class MujocoPlant(HydraulicBook):
             m.actuator_biasprm[a, 2] = -damping
 
     # --- equilibrium -------------------------------------------------------------------------
-    def _moments(self) -> np.ndarray:
-        """Dense (cylinders, nv) ∂y/∂q of the cylinders now."""
-        d = self.data
-        mujoco.mju_sparse2dense(self._moment, d.actuator_moment, d.moment_rownnz,
-                                d.moment_rowadr, d.moment_colind)
-        return self._moment[self.actuators]
-
-    def static_equilibrium(self) -> np.ndarray:
-        """From the driven joints where they are, put the elastic joints at their static sag
-        with the cylinders holding the driven ones; return the cylinder forces [N].
-
-        Fixed point of the generalised forces at rest, qfrc_smooth + Jᵀ F = 0 (J = ∂y/∂q of the
-        cylinders, qfrc_smooth with the cylinders' force off: gravity, springs, the tip force,
-        other actuators): on the driven rows F = lstsq(J_dᵀ, −qfrc_smooth_d); on the elastic
-        rows each joint moves by its spring's share, Δq_e = (J_eᵀ F + qfrc_smooth_e) / k_e.
-        Converges in a few passes as the sag is small; ModelError if the cylinders cannot hold
-        a driven joint or the chain does not settle.
-        """
-        m, d = self.model, self.data
-        d.qvel[:] = 0.0
-        d.ctrl[self.actuators] = 0.0
-        m.actuator_biasprm[self.actuators, 2] = 0.0
-        force = np.zeros(self.actuators.size)
-        delta = math.inf
-        for _ in range(100):
-            mujoco.mj_forward(m, d)
-            jac = self._moments()
-            qs = d.qfrc_smooth
-            if self._dv.size:
-                force = np.linalg.lstsq(jac[:, self._dv].T, -qs[self._dv], rcond=None)[0]
-            if not self._ev.size:
-                break
-            step = (jac[:, self._ev].T @ force + qs[self._ev]) / self._k
-            d.qpos[self._eq] += step
-            delta = float(np.max(np.abs(step)))
-            if delta < 1e-15:
-                break
-        mujoco.mj_forward(m, d)
-        if self._ev.size and not delta < 1e-12:
-            raise ModelError(f"no static equilibrium: the elastic joints still move "
-                             f"{delta:.3g} per pass (too soft for the load?)")
-        jac = self._moments()
-        residual = jac[:, self._dv].T @ force + d.qfrc_smooth[self._dv]
-        scale = 1e-9 * (1.0 + float(np.max(np.abs(d.qfrc_smooth), initial=0.0)))
-        if residual.size and np.max(np.abs(residual)) > scale:
-            j = int(self.driven[int(np.argmax(np.abs(residual)))])
-            raise ModelError(f"the cylinders cannot hold joint "
-                             f"{mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j)!r} at rest "
-                             "(no cylinder acts on it, or others pull against it)")
-        return force
-
-    def configure(self, theta0: float | None = None, *, keyframe: int | str | None = None,
-                  joints: Mapping[str, float] | None = None) -> None:
-        """Put the model's joints where :meth:`reset` starts (no equilibrium, no hydraulics)."""
-        m, d = self.model, self.data
-        m.body_mass[:] = self._mass0  # events of a previous run undone
-        if keyframe is None and m.nkey > 0:
-            keyframe = 0
-        if keyframe is None:
-            mujoco.mj_resetData(m, d)  # also clears xfrc_applied
-        else:
-            try:
-                key = m.key(keyframe).id
-            except (KeyError, IndexError, ValueError):
-                raise ModelError(f"the model has no keyframe {keyframe!r}") from None
-            mujoco.mj_resetDataKeyframe(m, d, key)
-        d.qvel[:] = 0.0
-        for jname, value in (joints or {}).items():
-            if not _has(m, mujoco.mjtObj.mjOBJ_JOINT, jname):
-                raise ModelError(f"the model has no joint {jname!r}")
-            j = m.joint(jname).id
-            if m.jnt_stiffness[j] > 0.0:
-                raise ModelError(f"joint {jname!r} is elastic (stiffness > 0): its rest "
-                                 "follows from the equilibrium")
-            d.qpos[m.jnt_qposadr[j]] = float(value)
-        if theta0 is not None:
-            if not math.isfinite(theta0):
-                raise ValueError(f"theta0 must be finite, got {theta0}")
-            d.qpos[self._root_q] = float(theta0)
-        d.qpos[self._eq] = self._qref
-
-    def check_pose(self, theta: float | None = None, what: str = "initial angle", *,
-                   keyframe: int | str | None = None,
-                   joints: Mapping[str, float] | None = None) -> None:
-        """ValueError naming the allowed range if, with the root joint at ``theta`` (others as
-        :meth:`reset` puts them, the chain straight), a cylinder is outside its stroke or too
-        near an end: on the single boom within 0.5 deg of an end stop (the range in degrees),
-        on a model within 0.5 % of its stroke (the cylinder and its stroke in m). Leaves the
-        plant to be reset."""
-        if self.geometry.l0 > 0.0 and not joints:  # the single boom: its stroke in degrees
-            if theta is not None:
-                check_in_stroke(self.geometry, theta, what)
-            return
-        m, d = self.model, self.data
-        self.configure(theta, keyframe=keyframe, joints=joints)
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_comPos(m, d)
-        mujoco.mj_tendon(m, d)
-        mujoco.mj_transmission(m, d)
-        for spec, y in zip(self.cylinder_specs, d.actuator_length[self.actuators], strict=True):
-            margin = STROKE_MARGIN_MODEL * (spec.y_max - spec.y_min)
-            if not spec.y_min + margin <= y <= spec.y_max - margin:
-                at = "" if theta is None else f" {math.degrees(theta):g} deg"
-                raise ValueError(f"{what}{at} puts {spec.name} at y = {y:.4g} m, outside its "
-                                 f"stroke {spec.y_min:.4g}-{spec.y_max:.4g} m (0.5 % inside "
-                                 "the ends)")
-
     def reset(self, theta0: float | None = None, *, keyframe: int | str | None = None,
               joints: Mapping[str, float] | None = None) -> Observation:
         """At rest: the model at ``keyframe`` (default: its first, else qpos0), the driven
@@ -523,7 +366,7 @@ class MujocoPlant(HydraulicBook):
         joints at their static sag; every cylinder at the rest state that holds its force."""
         self.check_pose(theta0, keyframe=keyframe, joints=joints)
         self.configure(theta0, keyframe=keyframe, joints=joints)
-        _LATEST.text = None
+        LATEST.text = None
         configure_stops(self.model, self._stops, self.data.qpos)  # scaled at the rest pose
         forces = self.static_equilibrium()
         for i, (c, f) in enumerate(zip(self.cylinders, forces, strict=True)):
@@ -613,7 +456,7 @@ class MujocoPlant(HydraulicBook):
         v = self._values
         diverged = (not v.elastic <= MAX_ELASTIC or not v.speed <= MAX_SPEED
                     or self._warning.number > 0)
-        latest = getattr(_LATEST, "text", None) or (_MUJOCO_WARNINGS[-1] if _MUJOCO_WARNINGS
+        latest = getattr(LATEST, "text", None) or (MUJOCO_WARNINGS[-1] if MUJOCO_WARNINGS
                                                     else None)
         note = f" (MuJoCo: {latest})" if diverged and latest else ""
         ys = self.data.actuator_length[self.actuators]
@@ -640,48 +483,6 @@ class MujocoPlant(HydraulicBook):
         measures kept for the check)."""
         self._values = values
         return Observation(float(self.data.time), *(float(x) for x in values[:11]))
-
-    def frame_views(self) -> FrameViews:
-        """Where the boom's frames are read (:class:`~mjflex.plants.tick_loop.FrameViews`): the
-        single boom's pivot, hinges and tip; a model's every body origin in tree order, then the
-        tip; the first cylinder's pin and base (a tendon's last and first site; a slide joint:
-        its body and its anchor)."""
-        m, d = self.model, self.data
-        if self.kind == CHAIN:
-            links = self.params.boom.links
-            line = ([m.body(names.ROOT_BODY).id]
-                    + [m.body(names.segment_body(i)).id for i in range(1, links + 1)]
-                    + [m.body(names.PAYLOAD_BODY).id])
-            kinds = [BODY] * len(line)
-            pin = (SITE, m.site(names.CYL_PIN_SITE).id)
-            base = (SITE, m.site(names.CYL_BASE_SITE).id)
-        else:
-            v = self.views
-            line, kinds = list(range(1, m.nbody)), [BODY] * (m.nbody - 1)
-            line.append(v.tip_site if v.tip_site >= 0 else v.tip_body)
-            kinds.append(SITE if v.tip_site >= 0 else BODY)
-            spec = self.cylinder_specs[0]
-            pin = base = (-1, 0)
-            if spec.transmission == "tendon":
-                t = m.tendon(spec.target).id
-                adr, num = m.tendon_adr[t], m.tendon_num[t]
-                if all(int(m.wrap_type[adr + k]) == int(mujoco.mjtWrap.mjWRAP_SITE)
-                       for k in (0, num - 1)):
-                    pin = (SITE, int(m.wrap_objid[adr + num - 1]))
-                    base = (SITE, int(m.wrap_objid[adr]))
-            else:
-                j = m.joint(spec.target).id
-                pin, base = (BODY, int(m.jnt_bodyid[j])), (ANCHOR, j)
-        return FrameViews(d.site_xpos, d.xpos, d.xanchor, np.array(kinds, dtype=np.int64),
-                          np.array(line, dtype=np.int64), pin[0], pin[1], base[0], base[1])
-
-    def boom_geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """For drawing, in world coordinates: the boom's centre line (K, 3), the first
-        cylinder's pin and base (3,) each (:meth:`frame_views`)."""
-        f = self.frame_views()
-        boom, pin, base = np.zeros((f.line_id.size, 3)), np.zeros(3), np.zeros(3)
-        draw_frame(f, boom, pin, base)
-        return boom, pin, base
 
     def tip_deflection(self) -> tuple[float, float]:
         """(w, ẇ) now: the tip deflection and its rate [m, m/s]."""
