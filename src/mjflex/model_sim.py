@@ -22,10 +22,9 @@ from pathlib import Path
 from typing import Any
 
 import mujoco
-import numpy as np
 
-from mjflex.controllers.base import LAW_OPEN_LOOP, LawPack, Setup
-from mjflex.controllers.open_loop import open_loop_tick
+from mjflex.controllers.base import Setup
+from mjflex.controllers.open_loop import OpenLoopStep
 from mjflex.interface import Observation
 from mjflex.metrics import compute_metrics
 from mjflex.params import Params
@@ -99,65 +98,33 @@ def _length_at(plant: MujocoPlant, theta: float) -> float:
     return float(d.actuator_length[plant.actuators[0]])
 
 
-class ModelOpenLoop:
+class ModelOpenLoop(OpenLoopStep):
     """The open-loop valve step on a model: the first cylinder's spool constant from t = 0 until
     the root joint crosses the target, then 0 (the others hold: :meth:`MujocoPlant.command`
     with one number). ``spool`` [m]: the opening, its sign set by the move (default
-    :func:`step_spool`); a new target mid-run reopens the valve toward it. Its law is the
-    single boom's :func:`~mjflex.controllers.open_loop.open_loop_tick` (compiled: the run takes
-    the compiled tick loop)."""
-
-    name = "open-loop"
+    :func:`step_spool`); a new target mid-run reopens the valve toward it. It is the single
+    boom's :class:`~mjflex.controllers.open_loop.OpenLoopStep` with the opening from the model's
+    kinematics (its law compiled: the run takes the compiled tick loop)."""
 
     def __init__(self, plant: MujocoPlant, spool: float | None = None,
                  travel_time: float = 1.5) -> None:
-        if spool is not None and not math.isfinite(spool):
-            raise ValueError(f"spool must be finite, got {spool}")
-        self.plant, self.opening, self.travel_time = plant, spool, travel_time
-        self._state = np.zeros(4)  # open_loop_tick's scalars: spool, target, sign, closed
-        self.diagnostics: dict[str, float] = {}
-        self._pending: float | None = None
-
-    @property
-    def spool(self) -> float:
-        """The first cylinder's opening [m]."""
-        return float(self._state[0])
-
-    @property
-    def closed(self) -> bool:
-        """Whether the valve has closed (the root joint reached the target)."""
-        return bool(self._state[3])
+        super().__init__(spool, travel_time=travel_time)
+        self.plant = plant
 
     def reset(self, setup: Setup) -> None:
         self._pending = None
-        self._plan(setup.initial, setup.theta_final)
+        self._plan(setup.initial.theta, setup.theta_final, setup.initial)
 
-    def _plan(self, obs: Observation, target: float) -> None:
-        sign = 1.0 if target >= obs.theta else -1.0
+    def _opening(self, theta: float, target: float, sign: float, obs: Observation) -> float:
+        cfg = self.config
+        if cfg.spool is not None:
+            return spool_toward(self.plant, obs, target, cfg.spool)
         c = self.plant.cylinders[0]
         force = obs.p1 * c["area_bore"] - obs.p2 * c["area_rod"]
-        if self.opening is not None:
-            spool = spool_toward(self.plant, obs, target, self.opening)
-        else:
-            spool = step_spool(self.plant, obs.theta, target, force, self.travel_time)
-        self._state[:] = (spool, target, sign, 0.0)
-
-    def set_target(self, theta_final: float) -> None:
-        self._pending = theta_final
-
-    def __call__(self, obs: Observation) -> float:
-        if self._pending is not None:
-            self._plan(obs, self._pending)
-            self._pending = None
-        return open_loop_tick(self._state, float(obs.theta))
-
-    def compiled_law(self) -> LawPack:
-        """The law as the compiled tick loop runs it (:func:`open_loop_tick`)."""
-        return LawPack(LAW_OPEN_LOOP, self._state)
+        return step_spool(self.plant, obs.theta, target, force, cfg.travel_time)
 
     def gains(self) -> dict[str, Any]:
-        return {"open_loop_spool_m": self.spool, "travel_time_s": self.travel_time,
-                "open_loop_cylinder": self.plant.cylinder_names[0]}
+        return {**super().gains(), "open_loop_cylinder": self.plant.cylinder_names[0]}
 
 
 def run_model(source: str | Path, params: Params | None = None, *, theta0: float | None = None,

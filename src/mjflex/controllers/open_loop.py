@@ -106,16 +106,21 @@ class OpenLoopStep:
         self._geometry = CylinderGeometry.from_params(setup.params.boom,
                                                       setup.params.hydraulics)
         self._pending: float | None = None
-        self._plan(setup.theta0, setup.theta_final, setup.initial.torque)
+        self._plan(setup.theta0, setup.theta_final, setup.initial)
 
-    def _plan(self, theta: float, target: float, torque: float) -> None:
-        """Open toward ``target`` from ``theta`` holding ``torque`` [N·m] now."""
+    def _plan(self, theta: float, target: float, obs: Observation) -> None:
+        """Open toward ``target`` [rad] from ``theta`` [rad], ``obs`` what is read now."""
         sign = 1.0 if target >= theta else -1.0
-        force = torque / self._geometry.derivatives(theta)[1]
+        self._state[:] = (self._opening(theta, target, sign, obs), target, sign, 0.0)
+
+    def _opening(self, theta: float, target: float, sign: float, obs: Observation) -> float:
+        """The spool [m] of a move toward ``target``: the configured one with the move's sign,
+        or :func:`default_step_spool` against the load the cylinder holds now."""
         cfg = self.config
-        spool = (math.copysign(cfg.spool, sign) if cfg.spool is not None else
-                 default_step_spool(self._params, theta, target, force, cfg.travel_time))
-        self._state[:] = (spool, target, sign, 0.0)
+        if cfg.spool is not None:
+            return math.copysign(cfg.spool, sign)
+        force = obs.torque / self._geometry.derivatives(theta)[1]
+        return default_step_spool(self._params, theta, target, force, cfg.travel_time)
 
     def set_target(self, theta_final: float) -> None:
         """A new target mid-run: the valve reopens toward it at the next tick."""
@@ -123,7 +128,7 @@ class OpenLoopStep:
 
     def __call__(self, obs: Observation) -> float:
         if self._pending is not None:
-            self._plan(obs.theta, self._pending, obs.torque)
+            self._plan(obs.theta, self._pending, obs)
             self._pending = None
         return open_loop_tick(self._state, float(obs.theta))
 
