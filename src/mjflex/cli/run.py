@@ -313,6 +313,9 @@ def _build_bench(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reference", action="store_true",
                    help="time the plain-Python plant (chamber model stepped from Python) instead "
                         "of the compiled one")
+    p.add_argument("--model", metavar="PATH", default=None,
+                   help="time the open-loop valve step on this MJCF (its cylinders declared as "
+                        "models/README.md says) against bare mj_step of the same model")
     add_set(p)
     add_json(p, "the timings")
 
@@ -329,14 +332,26 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         raise UsageError(f"--repeats {args.repeats} x --duration {args.duration:g} s would "
                          f"simulate {total:g} s (the warm-up and the analytic run included), "
                          f"beyond the {MAX_BENCH_S:g} s one benchmark may take; lower either")
-    from mjflex.bench import benchmark
+    from mjflex.bench import benchmark, benchmark_model
     from mjflex.simulate import RunSpec
 
+    compiled = False if args.reference else None
     try:
-        res = benchmark(RunSpec(params=params, controller=args.controller,
-                                duration=args.duration, preset=preset_name(args),
-                                compiled=False if args.reference else None),
-                        repeats=args.repeats)
+        if args.model is not None:
+            if args.controller not in controllers_where("models"):
+                raise UsageError(f"--controller {args.controller} does not run on --model; use "
+                                 f"--controller {or_list(controllers_where('models'))}")
+            try:
+                os.stat(args.model)
+            except OSError as exc:
+                raise UsageError(f"cannot read --model {outputs.shown_path(args.model)}: "
+                                 f"{(exc.strerror or str(exc)).lower()}") from None
+            res = benchmark_model(args.model, params, duration=args.duration,
+                                  repeats=args.repeats, compiled=compiled)
+        else:
+            res = benchmark(RunSpec(params=params, controller=args.controller,
+                                    duration=args.duration, preset=preset_name(args),
+                                    compiled=compiled), repeats=args.repeats)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     if not to_stdout:
