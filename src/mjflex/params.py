@@ -28,7 +28,17 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from mjflex._text import suggest
-from mjflex.errors import ParameterError
+from mjflex.params_check import (
+    ParamError,
+    _check_crane,
+    _check_field,
+    _check_fields,
+    _check_physics,
+    _cross,
+    _f,
+    _interval,
+    shown,
+)
 
 __all__ = [
     "ParamError",
@@ -49,80 +59,6 @@ MOUNTS = ("hub", "beam")
 VALVE_MODELS = ("ideal", "first_order", "second_order")
 
 
-class ParamError(ParameterError):
-    """A parameter is unknown or has an invalid value (the CLI turns it into exit status 2).
-
-    ``name`` is the parameter the message blames; a refusal that involves several parameters
-    carries, in ``alternatives``, the message that blames each of the others, so that
-    :meth:`Params.replace` can name the one the caller set."""
-
-    def __init__(self, message: str, *, name: str | None = None,
-                 alternatives: dict[str, str] | None = None) -> None:
-        super().__init__(message)
-        self.name = name
-        self.alternatives = dict(alternatives or {})
-
-    def blaming(self, typed: list[str]) -> ParamError:
-        """This refusal told in terms of a parameter in ``typed`` (the ones the caller set)."""
-        if not self.alternatives or self.name in typed:
-            return self
-        for name in typed:
-            if name in self.alternatives:
-                return ParamError(self.alternatives[name], name=name)
-        return self
-
-
-def _f(default: Any, unit: str, source: str, *, low: float | None = None,
-       high: float | None = None, strict: bool = False, why_low: str = "", why_high: str = "",
-       choices: tuple[str, ...] | None = None) -> Any:
-    """A parameter field: its default, unit and source, and the values it accepts (``low`` ..
-    ``high``, ``low`` excluded if ``strict``; ``why_low``/``why_high`` are told with a refusal
-    below or above; ``choices`` for a string), checked whenever a parameter set is built
-    (:func:`check_value`)."""
-    meta: dict[str, Any] = {"unit": unit, "source": source}
-    if low is not None or high is not None:
-        meta["range"] = (low, high)
-        meta["strict"] = strict
-    for key, why in (("why_low", why_low), ("why_high", why_high)):
-        if why:
-            meta[key] = why
-    if choices is not None:
-        meta["choices"] = choices
-    return field(default=default, metadata=meta)
-
-
-def shown(value: Any, limit: int = 60) -> str:
-    """``value`` as a refusal names it: a number as ``%g`` (an integer too large for a float in
-    scientific form, never its thousands of digits), anything else as its ``repr`` cut to
-    ``limit`` characters."""
-    if isinstance(value, bool):
-        return repr(value)
-    if isinstance(value, int):
-        if value.bit_length() > 3000:  # str() refuses > 4300 digits; no one reads them anyway
-            return f"an integer of about {int(value.bit_length() * math.log10(2))} digits"
-        if abs(value) < 10**20:
-            return str(value)
-        digits = str(abs(value))
-        mantissa = digits[0] + (f".{digits[1:6].rstrip('0')}" if digits[1:6].strip("0") else "")
-        return f"{'-' if value < 0 else ''}{mantissa}e+{len(digits) - 1}"
-    if isinstance(value, float):
-        return f"{value:g}"
-    text = repr(value)
-    if len(text) <= limit:
-        return text
-    return f"{text[:limit - 12]}...{text[-8:]} ({len(text)} characters)"
-
-
-def _bound(value: float) -> str:
-    return shown(value) if isinstance(value, int) else f"{value:g}"
-
-
-def _interval(low: float | None, high: float | None, strict: bool) -> str:
-    lo = "-inf" if low is None else _bound(low)
-    hi = "inf" if high is None else _bound(high)
-    return f"{'(' if strict or low is None else '['}{lo}, {hi}{')' if high is None else ']'}"
-
-
 def accepted_range(name: str) -> str:
     """The values parameter ``name`` accepts, as ``mjflex params`` shows them: an interval such
     as ``(0, 0.1]`` (a round bracket excludes its end), the choices of a string, ``true|false``."""
@@ -139,62 +75,6 @@ def accepted_range(name: str) -> str:
     return ""
 
 
-def _refuse(f: dataclasses.Field, value: Any) -> ParamError:
-    """The refusal of ``value`` for field ``f`` (outside its range or of the wrong kind)."""
-    name, meta = f.name, f.metadata
-    unit = meta.get("unit", "")
-    u = f" {unit}" if unit and unit != "-" else ""
-    low, high = meta.get("range", (None, None))
-    strict = meta.get("strict", False)
-    integer = isinstance(f.default, int) and not isinstance(f.default, bool)
-    kind = "an integer " if integer else ""
-    accepted = f"; accepted range {_interval(low, high, strict)}{u}"
-    if low is not None and (value <= low if strict else value < low):
-        why = f" ({meta['why_low']})" if meta.get("why_low") else ""
-        return ParamError(f"{name} must be {kind}{'>' if strict else '>='} {_bound(low)}{u}{why}"
-                          f", got {shown(value)}{accepted}", name=name)
-    why = f" ({meta['why_high']})" if meta.get("why_high") else ""
-    return ParamError(f"{name} must be {kind}<= {_bound(high)}{u}{why}, got {shown(value)}"
-                      f"{accepted}", name=name)
-
-
-def _check_field(f: dataclasses.Field, value: Any) -> None:
-    """Raise :class:`ParamError` unless ``value`` is of the field's kind and within its range."""
-    name, meta = f.name, f.metadata
-    if isinstance(f.default, bool):
-        if not isinstance(value, bool):
-            raise ParamError(f"{name} must be true or false, got {shown(value)}", name=name)
-        return
-    if isinstance(f.default, str):
-        choices = meta.get("choices", ())
-        if value not in choices:
-            hint = suggest(str(value), choices) if isinstance(value, str) else ""
-            raise ParamError(f"{name} must be one of {', '.join(choices)}, got {shown(value)}"
-                             + (f"; {hint}" if hint else ""), name=name)
-        return
-    if isinstance(f.default, int):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ParamError(f"{name} must be an integer, got {shown(value)}", name=name)
-    elif isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParamError(f"{name} must be a number, got {shown(value)}", name=name)
-    elif isinstance(value, float) and not math.isfinite(value):
-        raise ParamError(f"{name} must be finite, got {value}", name=name)
-    low, high = meta.get("range", (None, None))
-    strict = meta.get("strict", False)
-    # an int is compared exactly (a 400-digit integer is refused, never converted to a float)
-    if (low is not None and (value <= low if strict else value < low)) or \
-            (high is not None and value > high):
-        raise _refuse(f, value)
-
-
-def _check_fields(obj: Any) -> None:
-    """Every field of ``obj`` within its declared range, in declaration order."""
-    for f in dataclasses.fields(obj):
-        if f.metadata.get("custom"):
-            continue
-        _check_field(f, getattr(obj, f.name))
-
-
 def check_value(name: str, value: Any) -> None:
     """Raise :class:`ParamError` unless ``value`` is one parameter ``name`` accepts on its own
     (its kind and its range; the checks across parameters need a whole set)."""
@@ -202,27 +82,16 @@ def check_value(name: str, value: Any) -> None:
     _check_field(f, value)
 
 
-def _cross(name: str, message: str, **alternatives: str) -> ParamError:
-    """A refusal that involves several parameters: ``message`` blames ``name``, each keyword the
-    parameter it names."""
-    return ParamError(message, name=name, alternatives=alternatives)
-
-
-G_STANDARD = 9.81  # m/s², the sag check's gravity (a boom that cannot carry itself on Earth)
 MAX_PAYLOAD = 1.0e5  # kg
 BETA_LIQUID = 1.0e7  # Pa, the lowest bulk modulus of anything called oil
 BETA_STEEL = 1.0e11  # Pa, stiffer than this is stiffer than the steel of the cylinder
-SAG_LIMIT = 0.1  # static tip sag / length
-LEAK_STEPS = 10.0  # the chamber's leakage time constant, in physics steps, at least
-MODE_STEP = 0.5  # ω1 · timestep at most: >= 12.6 steps per period of the first bending mode
-MAX_VALVE_FLOW = 1.0  # m³/s (60 000 L/min): a fully open valve passes less, whatever its size
-_BETA1 = 1.8751040687  # first root of cos(b) cosh(b) = -1 (clamped-free beam)
 
 # The accepted ranges: what a physical crane of any size, from a 0.1 m laboratory model to the
 # largest lattice-boom crawler, could have (the reason beside each), generous but finite, so a
 # typo or an overflow (1e300, a 400-digit integer) is refused before it reaches the physics.
 # The combinations no boom has (sag, the first mode against the timestep, the chambers' leakage,
-# a valve's full flow) are refused after them, by Params._check_physics and _check_crane.
+# a valve's full flow) are refused after them, by _check_physics and _check_crane
+# (mjflex.params_check).
 
 
 @dataclass(frozen=True)
@@ -233,11 +102,11 @@ class BoomParams:
     length: float = _f(10.0, "m", "Table 1 (L)", low=0.1, high=200.0)
     # up to 1000 t (beyond the heaviest lattice booms); any mass above 0 on its own (the
     # analyses take a nearly massless boom), how light a boom a run resolves is the first-mode
-    # check's (Params._check_physics)
+    # check's (_check_physics)
     mass: float = _f(468.0, "kg", "Table 1 (m)", low=0.0, high=1.0e6, strict=True)
     # a 10 mm x 1 mm steel strip (0.17 N·m²) to far beyond a 4 m deep box girder (~1e12 N·m²):
     # the analyses take a nearly rigid boom (1e8 x the knuckle boom's); how stiff a boom a run
-    # resolves at its timestep is the first-mode check's (Params._check_physics)
+    # resolves at its timestep is the first-mode check's (_check_physics)
     EI: float = _f(1.0e8, "N·m²", "Table 1 (EI)", low=1.0e-2, high=1.0e20)
     payload: float = _f(400.0, "kg", "Table 1 (m_p, 0-600); Sec. 4 nominal 400", low=0.0,
                         high=MAX_PAYLOAD,
@@ -413,43 +282,7 @@ class HydraulicParams:
                 "theta_max", f"theta_max must be > theta_min ({self.theta_min:g} rad), got "
                 f"{self.theta_max:g}", theta_min=f"theta_min must be < theta_max "
                 f"({self.theta_max:g} rad), got {self.theta_min:g}")
-        self._check_crane()
-
-    def _check_crane(self) -> None:
-        """Validate the second-stage fields across each other (valve, relief, friction)."""
-        if self.valve_deadband >= self.spool_max:
-            raise _cross("valve_deadband", f"valve_deadband must be < spool_max "
-                         f"({self.spool_max:g} m), got {self.valve_deadband:g}",
-                         spool_max=f"spool_max must be > valve_deadband "
-                         f"({self.valve_deadband:g} m), got {self.spool_max:g}")
-        if 0.0 < self.relief_pressure <= self.tank_pressure:
-            raise ParamError(f"relief_pressure must be 0 (none) or > tank_pressure "
-                             f"({self.tank_pressure:g} Pa), got {self.relief_pressure:g}",
-                             name="relief_pressure")
-        if self.friction_static < self.friction_coulomb:
-            raise _cross("friction_static", f"friction_static must be >= friction_coulomb "
-                         f"({self.friction_coulomb:g} N), got {self.friction_static:g}",
-                         friction_coulomb=f"friction_coulomb must be <= friction_static "
-                         f"({self.friction_static:g} N), got {self.friction_coulomb:g}")
-        # the fully open valve's flow, one land across the whole supply (the most it can pass)
-        opening = self.spool_max - self.valve_deadband
-        flow = self.flow_gain * opening * math.sqrt(self.supply_pressure - self.tank_pressure)
-        if flow > MAX_VALVE_FLOW:
-            why = (f"the fully open valve would pass flow_gain·(spool_max − valve_deadband)·"
-                   f"√(supply_pressure − tank_pressure) = {flow:.3g} m³/s, beyond "
-                   f"{MAX_VALVE_FLOW:g} m³/s (60 000 L/min, more than the largest valves)")
-            dp = math.sqrt(self.supply_pressure - self.tank_pressure)
-            raise _cross(
-                "flow_gain", f"flow_gain must be <= {MAX_VALVE_FLOW / (opening * dp):.3g} "
-                f"m²/(s·√Pa) here: above it {why}; got {self.flow_gain:g}",
-                spool_max=f"spool_max must be <= "
-                f"{self.valve_deadband + MAX_VALVE_FLOW / (self.flow_gain * dp):.3g} m at "
-                f"flow_gain {self.flow_gain:g} m²/(s·√Pa): above it {why}; got "
-                f"{self.spool_max:g}",
-                supply_pressure=f"supply_pressure must be <= "
-                f"{self.tank_pressure + (MAX_VALVE_FLOW / (self.flow_gain * opening))**2:.3g} Pa "
-                f"at flow_gain {self.flow_gain:g} m²/(s·√Pa): above it {why}; got "
-                f"{self.supply_pressure:g}")
+        _check_crane(self)
 
 
 @dataclass(frozen=True)
@@ -513,70 +346,7 @@ class Params:
             raise ParamError(
                 f"alpha must keep theta_min + alpha > 0 and theta_max + alpha < pi, "
                 f"got {b.alpha:g}", name="alpha")
-        self._check_physics()
-
-    def _check_physics(self) -> None:
-        """Combinations no physical boom has, or the integration cannot take (see the module
-        docstring); each refusal says which range is accepted and why."""
-        b, h, sim = self.boom, self.hydraulics, self.sim
-        # static tip sag of the clamped boom, own weight and payload, linear theory
-        load = G_STANDARD * b.length**3 * (b.mass / 8.0 + b.payload / 3.0)
-        if load / b.EI > SAG_LIMIT * b.length:
-            why = (f"the boom's weight and payload would bend its tip more than "
-                   f"{SAG_LIMIT:.0%} of its length under standard gravity, beyond the "
-                   "small-deflection beam the model is")
-            ei_min = load / (SAG_LIMIT * b.length)
-            stiff = SAG_LIMIT * b.length * b.EI / (G_STANDARD * b.length**3)
-            raise _cross(
-                "EI", f"EI must be >= {ei_min:.3g} N·m² for this boom (mass {b.mass:g} kg, "
-                f"payload {b.payload:g} kg, length {b.length:g} m): below it {why}; got {b.EI:g}",
-                mass=f"mass must be <= {max(0.0, 8 * (stiff - b.payload / 3)):.3g} kg for this "
-                f"boom (EI {b.EI:g} N·m², payload {b.payload:g} kg): above it {why}; got "
-                f"{b.mass:g}",
-                payload=f"payload must be <= {max(0.0, 3 * (stiff - b.mass / 8)):.3g} kg for "
-                f"this boom (EI {b.EI:g} N·m², mass {b.mass:g} kg): above it {why}; got "
-                f"{b.payload:g}",
-                length=f"length {b.length:g} m is too long for this boom (EI {b.EI:g} N·m², "
-                f"mass {b.mass:g} kg, payload {b.payload:g} kg): {why}")
-        # first clamped-free bending mode, no payload (its fastest): resolved by the timestep
-        omega1 = _BETA1**2 * math.sqrt(b.EI / (b.mass * b.length**3))
-        if omega1 * sim.timestep > MODE_STEP:
-            why = (f"the boom's first bending mode ({omega1:.3g} rad/s) would get fewer than "
-                   f"{2 * math.pi / MODE_STEP:.3g} physics steps per period, which no step of "
-                   "the integrator resolves")
-            fast = (MODE_STEP / (sim.timestep * _BETA1**2))**2  # EI / (m L³) at the limit
-            raise _cross(
-                "EI", f"EI must be <= {fast * b.mass * b.length**3:.3g} N·m² at mass "
-                f"{b.mass:g} kg, length {b.length:g} m and timestep {sim.timestep:g} s: above "
-                f"it {why}; got {b.EI:g}",
-                mass=f"mass must be >= {b.EI / (fast * b.length**3):.3g} kg at EI {b.EI:g} N·m², "
-                f"length {b.length:g} m and timestep {sim.timestep:g} s: below it {why}; got "
-                f"{b.mass:g}",
-                length=f"length must be >= {(b.EI / (fast * b.mass))**(1 / 3):.3g} m at EI "
-                f"{b.EI:g} N·m², mass {b.mass:g} kg and timestep {sim.timestep:g} s: below it "
-                f"{why}; got {b.length:g}",
-                timestep=f"timestep must be <= {MODE_STEP / omega1:.3g} s for this boom: above "
-                f"it {why}; got {sim.timestep:g}")
-        # the chambers' leakage: p decays with tau = V / (beta_e C_im) (V: the dead volume, the
-        # smallest chamber); explicit steps need many steps per tau
-        if h.leakage > 0.0:
-            tau = h.dead_volume / (h.beta_e * h.leakage)
-            if tau < LEAK_STEPS * sim.timestep:
-                why = (f"the chamber's leakage time constant dead_volume/(beta_e·leakage) = "
-                       f"{tau:.3g} s would be shorter than {LEAK_STEPS:g} physics steps "
-                       f"({LEAK_STEPS * sim.timestep:g} s): the pressures cannot be integrated")
-                c_max = h.dead_volume / (h.beta_e * LEAK_STEPS * sim.timestep)
-                beta_max = h.dead_volume / (h.leakage * LEAK_STEPS * sim.timestep)
-                raise _cross(
-                    "leakage", f"leakage must be <= {c_max:.3g} m⁵/(N·s) here: above it {why}; "
-                    f"got {h.leakage:g}",
-                    beta_e=f"beta_e must be <= {beta_max:.3g} Pa "
-                    f"at leakage {h.leakage:g} m⁵/(N·s): above it {why}; got {h.beta_e:g}",
-                    dead_volume=f"dead_volume must be >= "
-                    f"{h.beta_e * h.leakage * LEAK_STEPS * sim.timestep:.3g} m³ at leakage "
-                    f"{h.leakage:g} m⁵/(N·s): below it {why}; got {h.dead_volume:g}",
-                    timestep=f"timestep must be <= {tau / LEAK_STEPS:.3g} s at leakage "
-                    f"{h.leakage:g} m⁵/(N·s): above it {why}; got {sim.timestep:g}")
+        _check_physics(self)
 
     @staticmethod
     def field_names() -> list[str]:

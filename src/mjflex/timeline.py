@@ -40,7 +40,8 @@ from pathlib import Path
 from typing import Any
 
 from mjflex.errors import ScenarioError
-from mjflex.params import MAX_PAYLOAD, shown
+from mjflex.params import MAX_PAYLOAD
+from mjflex.params_check import shown
 
 __all__ = ["Move", "PayloadChange", "TipForce", "Event", "Timeline", "Scenario",
            "ScenarioError", "load_scenario", "parse_scenario", "single_move",

@@ -17,7 +17,8 @@ from typing import Any
 
 from mjflex import outputs
 from mjflex.errors import MjflexError, ParameterError
-from mjflex.params import ParamError, Params, parse_assignments, shown
+from mjflex.params import ParamError, Params, parse_assignments
+from mjflex.params_check import shown
 from mjflex.registry import CONTROLLERS, controllers_where, default_controller
 
 __all__ = ["UsageError", "Interrupted", "Warnings", "WARNINGS", "preset_name",

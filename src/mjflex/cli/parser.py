@@ -17,7 +17,8 @@ from typing import Any, NamedTuple, NoReturn
 from mjflex import __version__
 from mjflex._text import suggest
 from mjflex.cli.common import UsageError, or_list
-from mjflex.params import Params, shown
+from mjflex.params import Params
+from mjflex.params_check import shown
 from mjflex.registry import CONTROLLERS, PLANTS
 
 __all__ = ["Parser", "Command", "build_parser", "parse", "join_negative_values", "add_preset",
