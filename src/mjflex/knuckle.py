@@ -185,7 +185,7 @@ def attachment_correction(links: int, h: float, points: list[float]) -> np.ndarr
 
 
 def _hinge_scales(beam: BoomParams) -> tuple[np.ndarray, str]:
-    from mjflex.chain_tuning import hinge_distribution
+    from mjflex.chain_tuning.distribution import hinge_distribution
 
     dist = hinge_distribution(beam)
     if dist.scales is None:  # N < 6: one scale; keep EI/h (the chain within ~0.3 %)

@@ -266,7 +266,7 @@ def tune_chain(params: Params) -> ChainTuning:
     (:func:`mjflex.chain_tuning.hinge_distribution`; for N < 6 one scale, tuned on mode 1 at
     :data:`TUNING_PAYLOAD`), then set the damping for ``params`` (ζ2 = ``structural_damping``
     at the chain's 2nd mode) and build the final MJCF."""
-    from mjflex.chain_tuning import hinge_distribution  # scipy.optimize only if it must fit
+    from mjflex.chain_tuning.distribution import hinge_distribution  # scipy.optimize only to fit
 
     b = params.boom
     lay = chain_layout(b)
