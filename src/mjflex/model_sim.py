@@ -30,7 +30,13 @@ from mjflex.metrics import compute_metrics
 from mjflex.params import Params
 from mjflex.plants.mujoco_plant import MujocoPlant
 from mjflex.rollout import RolloutTask, rollout_many
-from mjflex.simulate import RunResult, RunSpec, fully_open_move_time, record
+from mjflex.simulate import (
+    RunResult,
+    RunSpec,
+    fully_open_move_time,
+    record,
+    wants_min_move_time,
+)
 
 __all__ = ["ModelOpenLoop", "step_spool", "spool_toward", "run_model", "model_record"]
 
@@ -158,7 +164,7 @@ def run_model(source: str | Path, params: Params | None = None, *, theta0: float
     metrics = compute_metrics(traj)
     metrics["min_move_time_s"] = (
         fully_open_move_time(params, "mujoco", theta0, theta_final, duration, model=source)
-        if preset == "realistic" else None)
+        if wants_min_move_time("open-loop", preset) else None)
     return RunResult(spec, traj, metrics)
 
 

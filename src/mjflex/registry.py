@@ -13,7 +13,8 @@ law the compiled tick loop runs also needs its ``LAW_*`` kind in
 :mod:`mjflex.controllers.base` and its branch in :mod:`mjflex.plants.tick_loop`). Adding a
 plant is its module and one :class:`PlantEntry` in :data:`PLANTS`; it takes part in
 ``reproduce``'s verdicts on the paper's claims only if its entry says ``paper=True``, which only
-the paper's two plants do.
+the paper's two plants do. Code outside mjflex adds its own with :func:`register` instead
+(``docs/extending.md``).
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ if TYPE_CHECKING:
 
 __all__ = ["PlantEntry", "ControllerEntry", "PLANTS", "CONTROLLERS", "PAPER_PLANTS",
            "plant_entry", "controller_entry", "controllers_where", "default_controller",
-           "load_factory"]
+           "load_factory", "register"]
 
 
 def load_factory(target: str) -> Callable[..., Any]:
@@ -49,10 +50,15 @@ def load_factory(target: str) -> Callable[..., Any]:
     callable
         The attribute (a class or a function).
     """
-    module, sep, attribute = target.partition(":")
+    module, attribute = _split_factory(target)
+    return getattr(importlib.import_module(module), attribute)
+
+
+def _split_factory(target: str) -> tuple[str, str]:
+    module, sep, attribute = target.partition(":") if isinstance(target, str) else ("", "", "")
     if not sep or not module or not attribute:
         raise ParameterError(f"a factory is named 'module:attribute', got {target!r}")
-    return getattr(importlib.import_module(module), attribute)
+    return module, attribute
 
 
 @dataclass(frozen=True)
@@ -277,3 +283,46 @@ def default_controller(preset: str) -> str:
         if preset in entry.default_on:
             return name
     return next(name for name, entry in CONTROLLERS.items() if "paper" in entry.default_on)
+
+
+def register(entry: PlantEntry | ControllerEntry) -> None:
+    """Add a plant or a controller from outside mjflex (a plug-in), for this process.
+
+    Everything that reads the registry sees it from then on: ``make_plant`` /
+    ``make_controller``, :class:`~mjflex.simulate.RunSpec`, and :func:`mjflex.cli.main`'s
+    ``--plant`` / ``--controller`` choices (the parser is built per call). The ``mjflex``
+    console script runs in a process of its own, so a plug-in calls :func:`mjflex.cli.main`
+    from its own script. Walk-through: ``docs/extending.md``.
+
+    Parameters
+    ----------
+    entry : PlantEntry or ControllerEntry
+        The new entry. Its factory is imported when the first one is made, not now.
+
+    Raises
+    ------
+    ParameterError
+        The name is taken or empty, the factory is not ``"module:attribute"``, or a plant
+        entry says ``paper=True`` (only the paper's two plants judge its claims) or a
+        controller entry says ``tick_loop=True`` (the compiled loop runs only the laws it was
+        built with, :mod:`mjflex.plants.tick_loop`).
+    """
+    if isinstance(entry, PlantEntry):
+        table, kind = _PLANTS, "plant"
+        if entry.paper:
+            raise ParameterError(f"plant {entry.name!r}: paper=True is for the paper's two "
+                                 f"plants ({', '.join(PAPER_PLANTS)}) only")
+    elif isinstance(entry, ControllerEntry):
+        table, kind = _CONTROLLERS, "controller"
+        if entry.tick_loop:
+            raise ParameterError(f"controller {entry.name!r}: tick_loop=True needs a law built "
+                                 "into the compiled tick loop (docs/extending.md)")
+    else:
+        raise ParameterError("register takes a PlantEntry or a ControllerEntry, got "
+                             f"{type(entry).__name__}")
+    if not (isinstance(entry.name, str) and entry.name.strip()):
+        raise ParameterError(f"a {kind}'s name is a non-empty string, got {entry.name!r}")
+    if entry.name in table:
+        raise ParameterError(f"{kind} {entry.name!r} is already registered")
+    _split_factory(entry.factory)
+    table[entry.name] = entry

@@ -206,12 +206,13 @@ def _side_run(params: Params | None, plant: str, theta0: float, target: float, l
     return None, ""
 
 
-def wants_min_move_time(spec: RunSpec) -> bool:
-    """Whether a run reports ``min_move_time_s`` (:func:`fully_open_move_time`; required on
-    crane runs, DESIGN): the runs of a controller whose registry entry says
-    ``reports_min_move_time`` (the crane controller) and every run on the realistic preset."""
-    entry = CONTROLLERS.get(spec.controller)
-    return (entry is not None and entry.reports_min_move_time) or spec.preset == "realistic"
+def wants_min_move_time(controller: str, preset: str) -> bool:
+    """Whether a run of ``controller`` on ``preset`` reports ``min_move_time_s``
+    (:func:`fully_open_move_time`; required on crane runs, DESIGN): the runs of a controller
+    whose registry entry says ``reports_min_move_time`` (the crane controller) and every run on
+    the realistic preset. Elsewhere the metric is null without a side run."""
+    entry = CONTROLLERS.get(controller)
+    return (entry is not None and entry.reports_min_move_time) or preset == "realistic"
 
 
 def _task(spec: RunSpec) -> RolloutTask:
@@ -225,7 +226,7 @@ def _metrics(spec: RunSpec, traj: Trajectory) -> dict[str, Any]:
     metrics["min_move_time_s"] = (
         fully_open_move_time(spec.params, spec.plant, spec.theta0, spec.theta_final,
                              spec.duration)
-        if wants_min_move_time(spec) else None)
+        if wants_min_move_time(spec.controller, spec.preset) else None)
     return metrics
 
 

@@ -138,11 +138,16 @@ def _print_summary(rec: dict[str, Any]) -> None:
     p = rec["params"]
     print(f"{p['controller']} on the {p['plant']} plant, {p['theta0_deg']:g} -> "
           f"{p['theta_final_deg']:g} deg, {p['duration_s']:g} s")
+    from mjflex.simulate import wants_min_move_time
+
+    timed = wants_min_move_time(p["controller"], p["preset"])
     for key, value in rec.items():
         if key in ("params", "failure", "segments", "status", "warnings"):
             continue
-        text = "never" if value is None else (f"{value:.6g}" if isinstance(value, float)
-                                              else str(value))
+        if value is None:  # not reached; a move time not asked for is not "never"
+            text = "never" if key != "min_move_time_s" or timed else "not computed"
+        else:
+            text = f"{value:.6g}" if isinstance(value, float) else str(value)
         print(f"  {key:<24s} {text}")
     for text in rec.get("warnings") or ():
         print(f"  {'warning':<24s} {text}")
