@@ -16,7 +16,8 @@ from mjflex.figures import grid_figure, paper_figure
 from mjflex.recording import blueprint_for, log_runs
 from mjflex.scenarios import Scenario, ScenarioRun, paper_scenarios
 from mjflex.simulate import RunResult, RunSpec, jsonable, record
-from mjflex.sweep import failed_record, run_guarded, run_many
+from mjflex.sweep.engines import run_many
+from mjflex.sweep.points import failed_record, run_guarded
 
 __all__ = ["reproduce", "PAPER_DURATION"]
 

@@ -235,7 +235,8 @@ def judge(case: Case, result: RunResult | str) -> dict[str, Any]:
 def run_suite(cases: list[Case], workers: int = 1,
               progress: Callable[[int, Any], None] | None = None) -> list[dict[str, Any]]:
     """Run and judge every case (in lockstep batches on ``workers`` cores)."""
-    from mjflex.sweep import run_guarded, run_many
+    from mjflex.sweep.engines import run_many
+    from mjflex.sweep.points import run_guarded
 
     results = run_many([c.spec for c in cases], workers=workers, fn=run_guarded,
                        on_result=progress)

@@ -88,7 +88,14 @@ def _num(value: Any, digits: int = 3) -> str:
 
 
 def _sweep_points(args: argparse.Namespace) -> list[dict[str, Any]]:
-    from mjflex.sweep import check_points, grid, grid_size, monte_carlo, parse_grid, parse_ranges
+    from mjflex.sweep.points import (
+        check_points,
+        grid,
+        grid_size,
+        monte_carlo,
+        parse_grid,
+        parse_ranges,
+    )
 
     try:
         if args.samples is not None:
@@ -105,17 +112,8 @@ def _sweep_points(args: argparse.Namespace) -> list[dict[str, Any]]:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from mjflex.sweep import (
-        PartialLog,
-        PartialLogError,
-        Progress,
-        SchedulerError,
-        default_workers,
-        point_key,
-        run_many,
-        specs_for,
-        summarize,
-    )
+    from mjflex.sweep.engines import Progress, SchedulerError, default_workers, run_many
+    from mjflex.sweep.points import PartialLog, PartialLogError, point_key, specs_for, summarize
 
     to_stdout = check_outputs(json=args.json)
     if args.resume and (args.json is None or to_stdout):
@@ -230,7 +228,7 @@ def _build_robustness(p: argparse.ArgumentParser) -> None:
 
 def _cmd_robustness(args: argparse.Namespace) -> int:
     from mjflex.robustness import run_suite, suite, summarize, table, with_controller
-    from mjflex.sweep import default_workers
+    from mjflex.sweep.engines import default_workers
 
     to_stdout = check_outputs(json=args.json)
     out: list[dict[str, Any]] = []
@@ -301,7 +299,7 @@ def _scenario_file_specs(args: argparse.Namespace) -> tuple[tuple[str, Any], ...
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from mjflex.reproduce import reproduce
-    from mjflex.sweep import default_workers
+    from mjflex.sweep.engines import default_workers
 
     if not args.out.strip():
         raise UsageError(f"--out needs a folder name, got {args.out!r}")
