@@ -296,9 +296,7 @@ def output_path(dest: str | Path) -> Iterator[Path]:
                 raise
             raise _failed(dest, os_exc) from None
         return
-    target = Path(os.path.realpath(path))
-    _clean_folder(target.parent)
-    tmp = _temporary(target)
+    target, tmp = _staging(path)
     try:
         yield tmp
         if not tmp.exists():  # the library wrote nothing: an empty output is still an output
@@ -312,6 +310,14 @@ def output_path(dest: str | Path) -> Iterator[Path]:
     finally:
         with contextlib.suppress(OSError):
             tmp.unlink()
+
+
+def _staging(path: Path) -> tuple[Path, Path]:
+    """The file ``path`` resolves to (links followed) and a new temporary beside it, the
+    folder's stale temporaries of dead writers cleared first."""
+    target = Path(os.path.realpath(path))
+    _clean_folder(target.parent)
+    return target, _temporary(target)
 
 
 @contextlib.contextmanager
@@ -348,9 +354,7 @@ def open_output(dest: str | Path, mode: str = "w", *, encoding: str | None = "ut
         except OSError as exc:
             raise _failed(dest, exc) from None
         return
-    target = Path(os.path.realpath(path))
-    _clean_folder(target.parent)
-    tmp = _temporary(target)
+    target, tmp = _staging(path)
     try:
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
     except OSError as exc:

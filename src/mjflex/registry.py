@@ -207,43 +207,23 @@ PAPER_PLANTS: tuple[str, ...] = tuple(name for name, e in PLANTS.items() if e.pa
 
 
 def plant_entry(name: str) -> PlantEntry:
-    """The entry of plant ``name``.
-
-    Parameters
-    ----------
-    name : str
-        A name of :data:`PLANTS`.
-
-    Returns
-    -------
-    PlantEntry
-        Its entry; a :class:`~mjflex.errors.ParameterError` (a ValueError) naming the valid
-        names if there is none.
-    """
-    entry = PLANTS.get(name) if isinstance(name, str) else None
-    if entry is None:
-        raise ParameterError(f"plant must be one of {', '.join(PLANTS)}, got {name!r}")
-    return entry
+    """The entry of plant ``name`` (a name of :data:`PLANTS`); a
+    :class:`~mjflex.errors.ParameterError` (a ValueError) naming the valid names if there is
+    none."""
+    return _entry(PLANTS, "plant", name)
 
 
 def controller_entry(name: str) -> ControllerEntry:
-    """The entry of controller ``name``.
+    """The entry of controller ``name`` (a name of :data:`CONTROLLERS`); a
+    :class:`~mjflex.errors.ParameterError` (a ValueError) naming the valid names if there is
+    none."""
+    return _entry(CONTROLLERS, "controller", name)
 
-    Parameters
-    ----------
-    name : str
-        A name of :data:`CONTROLLERS`.
 
-    Returns
-    -------
-    ControllerEntry
-        Its entry; a :class:`~mjflex.errors.ParameterError` (a ValueError) naming the valid
-        names if there is none.
-    """
-    entry = CONTROLLERS.get(name) if isinstance(name, str) else None
+def _entry(table: Mapping[str, Any], kind: str, name: str) -> Any:
+    entry = table.get(name) if isinstance(name, str) else None
     if entry is None:
-        raise ParameterError(f"controller must be one of {', '.join(CONTROLLERS)}, "
-                             f"got {name!r}")
+        raise ParameterError(f"{kind} must be one of {', '.join(table)}, got {name!r}")
     return entry
 
 

@@ -29,21 +29,13 @@ import sys
 from collections.abc import Sequence
 
 from mjflex import _interrupt, outputs
-from mjflex.cli.common import (
-    WARNINGS,
-    Interrupted,
-    UsageError,
-    params_from_args,
-    preset_name,
-    write_json,
-)
-from mjflex.cli.info import parameter_rows, params_table
+from mjflex.cli.common import WARNINGS, Interrupted, UsageError
+from mjflex.cli.info import parameter_rows
 from mjflex.cli.parser import build_parser, join_negative_values, parse
 from mjflex.errors import ParameterError
 from mjflex.params import ParamError
 
 __all__ = ["main", "UsageError", "Interrupted", "build_parser", "parameter_rows",
-           "params_table", "params_from_args", "preset_name", "write_json",
            "single_threaded_blas", "BLAS_THREADS"]
 
 

@@ -42,19 +42,13 @@ import numpy as np
 from mjflex._jit import jit
 from mjflex._records import pack
 from mjflex.analytic import ArmModel, arm_drift_and_input
+from mjflex.controllers import surface
 from mjflex.controllers.base import LAW_HYBRID, LawPack, Setup
 from mjflex.controllers.config import HybridConfig
 from mjflex.controllers.estimation import observer_step
 from mjflex.controllers.model_based import ModelBasedController
 from mjflex.controllers.nominal import NominalModel
-from mjflex.controllers.surface import (
-    SURFACE_FIELDS,
-    check_poles,
-    linearize,
-    make_central_gradient,
-    place_surface,
-    sliding_variable,
-)
+from mjflex.controllers.surface import SURFACE_FIELDS, sliding_variable
 from mjflex.hydraulics import cylinder_torque, torque_rate_gain, torque_rate_terms
 from mjflex.interface import Observation
 from mjflex.table1 import BETA_RANGE, PAYLOAD_RANGE
@@ -128,12 +122,9 @@ def design_hybrid(model: NominalModel, theta_d: float, config: HybridConfig | No
     spool_limit, eta1_share, tv_rate_torque = cfg.spool_limit, cfg.eta1_share, cfg.tv_rate_torque
     if tv_rate_torque not in ("measured", "printed"):
         raise ValueError(f"tv_rate_torque must be measured or printed, got {tv_rate_torque!r}")
-    p = check_poles(poles)
+    p, q1_d, lam, b = surface.target_surface(model, theta_d, poles)
     if not (sliding_rate > 0 and z_rate > 0 and k_margin >= 1 and spool_limit > 0):
         raise ValueError("sliding_rate, z_rate, spool_limit must be > 0 and k_margin >= 1")
-    q1_d = model.sag(theta_d)
-    a, b = linearize(model.arm, theta_d, q1_d)
-    lam = place_surface(a, b, p)
     x_d = np.array([theta_d, q1_d, 0.0, 0.0])
     lg_hat = float(lam @ b)
     t_su = -_lam_f(model.arm, lam, x_d) / lg_hat
@@ -195,7 +186,7 @@ def _virtual_only(args, theta, q1, thd, q1d):
     return _virtual_core(args[0], args[1], args[2], theta, q1, thd, q1d)[0]
 
 
-_virtual_gradient_of = make_central_gradient(_virtual_only)  # ∂T_v/∂x
+_virtual_gradient_of = surface.make_central_gradient(_virtual_only)  # ∂T_v/∂x
 
 
 @jit

@@ -33,18 +33,12 @@ import numpy as np
 from mjflex._jit import jit
 from mjflex._records import pack
 from mjflex.analytic import arm_drift_and_input
+from mjflex.controllers import surface
 from mjflex.controllers.base import Setup
 from mjflex.controllers.config import DirectSMCConfig
 from mjflex.controllers.model_based import ModelBasedController
 from mjflex.controllers.nominal import NominalModel
-from mjflex.controllers.surface import (
-    SURFACE_FIELDS,
-    check_poles,
-    linearize,
-    make_central_gradient,
-    place_surface,
-    sliding_variable,
-)
+from mjflex.controllers.surface import SURFACE_FIELDS, sliding_variable
 from mjflex.hydraulics import cylinder_torque, torque_rate_gain, torque_rate_terms
 from mjflex.interface import Observation
 
@@ -83,12 +77,9 @@ def design_direct_smc(model: NominalModel, theta_d: float,
     cfg = config if config is not None else DirectSMCConfig()
     poles, c, sigma_rate, spool_gain = cfg.poles, cfg.c, cfg.sigma_rate, cfg.spool_gain
     spool_limit, equivalent_control = cfg.spool_limit, cfg.equivalent_control
-    p = check_poles(poles)
+    p, q1_d, lam, b = surface.target_surface(model, theta_d, poles)
     if not (c > 0 and sigma_rate > 0 and spool_gain > 0):
         raise ValueError("c, sigma_rate and spool_gain must be > 0")
-    q1_d = model.sag(theta_d)
-    a, b = linearize(model.arm, theta_d, q1_d)
-    lam = place_surface(a, b, p)
     h = model.hyd
     eq = model._analytic.equilibrium(theta_d)
     tau3 = torque_rate_gain(model.cylinder_record[0], theta_d, eq.p1, eq.p2, 1.0)
@@ -106,7 +97,7 @@ def _surface_drift(args, x0, x1, x2, x3):
     return d["lam2"] * (f3 + g3 * torque) + d["lam3"] * (f4 + g4 * torque)
 
 
-_drift_gradient = make_central_gradient(_surface_drift)  # ∇h at the held torque
+_drift_gradient = surface.make_central_gradient(_surface_drift)  # ∇h at the held torque
 
 
 @jit

@@ -69,15 +69,17 @@ class OpenLoopStep:
 
     Examples
     --------
+    The valve opens toward 60° and closes for good once the arm is there:
+
     >>> import math
     >>> from mjflex.controllers import OpenLoopStep
-    >>> from mjflex.params import Params
     >>> from mjflex.plants import MujocoPlant
     >>> from mjflex.rollout import rollout
-    >>> traj = rollout(MujocoPlant(Params()), OpenLoopStep(), theta0=math.radians(30),
+    >>> step = OpenLoopStep()
+    >>> traj = rollout(MujocoPlant(), step, theta0=math.radians(30),
     ...                theta_final=math.radians(60), duration=2.0)
-    >>> bool(traj.theta.max() >= math.radians(60)), float(traj.spool_cmd[-1])
-    (True, 0.0)
+    >>> step.closed, bool(traj.theta.max() >= math.radians(60)), float(traj.spool_cmd[-1])
+    (True, True, 0.0)
     """
 
     name = "open-loop"

@@ -18,13 +18,19 @@ Utkin, *Sliding Modes in Control and Optimization* (1992), Ch. 7 (pole placement
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, NamedTuple
+
 import numpy as np
 
 from mjflex._jit import jit
 from mjflex.analytic import ArmModel
 from mjflex.errors import ParameterError
 
+if TYPE_CHECKING:
+    from mjflex.controllers.nominal import NominalModel
+
 __all__ = ["PoleError", "check_poles", "linearize", "place_surface", "sliding_poles",
+           "TargetSurface", "target_surface",
            "CASE_A", "CASE_B", "SURFACE_FIELDS", "sliding_variable", "make_central_gradient"]
 
 CASE_A = (-5.0 + 0j, -3.0 + 5.0j, -3.0 - 5.0j)
@@ -102,6 +108,26 @@ def place_surface(a: np.ndarray, b: np.ndarray, poles) -> np.ndarray:
     except np.linalg.LinAlgError:
         raise PoleError("no sliding surface places these poles (singular design system)") from None
     return np.array([sol[0], 1.0, sol[1], sol[2]])
+
+
+class TargetSurface(NamedTuple):
+    """The sliding surface placed at a target: ``poles`` (3,) [1/s], the static sag ``q1_d`` of
+    the target, ``lam`` = λ (4,) and the linearised input ``b`` = B (4,) (Eq. 23)."""
+
+    poles: np.ndarray
+    q1_d: float
+    lam: np.ndarray
+    b: np.ndarray
+
+
+def target_surface(model: NominalModel, theta_d: float, poles) -> TargetSurface:
+    """The surface both sliding-mode controllers design at the target θ_d [rad]: the model
+    linearised at its rest state there (:func:`linearize`, Eq. 23) and λ placing ``poles``
+    (:func:`place_surface`, Eqs. 24-27); PoleError for inadmissible poles."""
+    p = check_poles(poles)
+    q1_d = model.sag(theta_d)
+    a, b = linearize(model.arm, theta_d, q1_d)
+    return TargetSurface(p, q1_d, place_surface(a, b, p), b)
 
 
 def _numerator(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:

@@ -156,12 +156,9 @@ def luff_move_time(theta0: float, theta1: float, opening_gain: float, supply_pre
     ----------
     theta0, theta1 : float
         Start and end angle [rad].
-    opening_gain : float
-        K = k_q (x_max − d) [m³/(s·√Pa)].
-    supply_pressure, tank_pressure : float
-        P_s, P_r [Pa].
-    area_bore, area_rod : float
-        A_bore, A_rod [m²].
+    opening_gain, supply_pressure, tank_pressure, area_bore, area_rod : float
+        The valve and the cylinder, as :func:`luff_velocity` takes them [m³/(s·√Pa), Pa, Pa,
+        m², m²].
     l0, l1, alpha : float
         Cylinder mounting (Eq. 8) [m, m, rad].
     gravity_moment : float

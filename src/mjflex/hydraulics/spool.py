@@ -110,10 +110,8 @@ def spool_second_order_step(x: float, v: float, u: float, dt: float, bandwidth: 
     ----------
     x, v : float
         Spool position [m] and rate [m/s] at the start of the step.
-    u : float
-        Spool command, held over the step [m]; clipped to ±``spool_max`` first.
-    dt : float
-        Step [s].
+    u, dt : float
+        Command [m] and step [s], as in :func:`spool_first_order_step`.
     bandwidth : float
         Natural frequency f_bw [Hz]; ω = 2π f_bw.
     damping : float
@@ -125,7 +123,7 @@ def spool_second_order_step(x: float, v: float, u: float, dt: float, bandwidth: 
     Returns
     -------
     x, x_dot : float
-        Position [m] and rate [m/s] after the step.
+        After the step, as :func:`spool_first_order_step` returns them [m, m/s].
 
     Notes
     -----
