@@ -21,7 +21,8 @@ import gymnasium
 
 from mjflex import _register_gym
 from mjflex.gym.baseline import BaselinePolicy, EpisodeResult, baseline_policy, run_baseline
-from mjflex.gym.env import EPISODE_FIELDS, OBS_NAMES, FlexBoomConfig, FlexBoomEnv, RenderError
+from mjflex.gym.config import EPISODE_FIELDS, FlexBoomConfig
+from mjflex.gym.env import OBS_NAMES, FlexBoomEnv, RenderError
 from mjflex.gym.record import RecordEpisode
 from mjflex.gym.vector import FlexBoomVectorEnv
 

@@ -44,7 +44,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from mjflex.errors import ActionError, ParameterError
-from mjflex.gym.env import FlexBoomConfig, FlexBoomEnv
+from mjflex.gym.config import FlexBoomConfig
+from mjflex.gym.env import FlexBoomEnv
 from mjflex.interface import Observation
 
 __all__ = ["FlexBoomVectorEnv"]
