@@ -27,7 +27,6 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-from scipy import linalg
 
 from mjflex.beam import exact_frequency, mode_shape
 from mjflex.params import BoomParams, Params
@@ -226,7 +225,11 @@ def chain_modes(model: mujoco.MjModel, layout: ChainLayout, n: int = 2) -> Chain
     mujoco.mj_fullM(model, data, full)
     mass = full[1:, 1:]
     stiff = np.diag(model.jnt_stiffness[1:])
-    w2, vecs = linalg.eigh(stiff, mass, subset_by_index=[0, n - 1])
+    # K v = ω² M v as a standard symmetric problem on L⁻¹ K L⁻ᵀ, M = L Lᵀ (numpy alone: no
+    # SciPy import for a plant's start-up); v = L⁻ᵀ y has vᵀ M v = 1, as scipy's eigh gives
+    low_inv = np.linalg.inv(np.linalg.cholesky(mass))
+    w2, y = np.linalg.eigh(low_inv @ stiff @ low_inv.T)
+    w2, vecs = w2[:n], low_inv.T @ y[:, :n]
     points = np.append(layout.hinge_x, layout.length)
     # deflection of point p from small hinge angles v_j: Σ_{x_j < p} v_j (p − x_j)
     lever = np.clip(points[None, :] - layout.hinge_x[:, None], 0.0, None)  # (N, N+1)

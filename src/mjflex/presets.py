@@ -8,10 +8,10 @@ valve, no overlap, no relief, ideal supply, no friction), with the end stops on,
 at a stroke end.
 
 The ``realistic`` valve is sized so that 30 -> 60 deg takes 1-2 s with the valve held fully open
-(:func:`mjflex.hydraulics.sizing.rigid_arm_move_time`: 1.48 / 1.53 / 1.56 s for 0 / 400 / 600 kg; the
-``paper`` preset's 600 MPa supply does it in 0.066 s). Holding 600 kg anywhere in 15-90 deg stays
-below the supply and the port reliefs, and the counterbalance setting is 1.3x the largest
-load-induced bore pressure (tested in ``tests/test_crane_hydraulics.py``).
+(:func:`mjflex.hydraulics.sizing.rigid_arm_move_time`: 1.48 / 1.53 / 1.56 s for 0 / 400 /
+600 kg; the ``paper`` preset's 600 MPa supply does it in 0.066 s). Holding 600 kg anywhere in
+15-90 deg stays below the supply and the port reliefs, and the counterbalance setting is 1.3x the
+largest load-induced bore pressure (tested in ``tests/test_crane_hydraulics.py``).
 
 This module imports only :mod:`mjflex.params` (no numerical stack): the CLI can list presets fast.
 """

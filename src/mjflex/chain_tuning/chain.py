@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import linalg
 
 from mjflex.params import BoomParams
 
@@ -19,6 +18,13 @@ __all__ = ["SAG_ANGLE", "hinge_positions", "chain_mass_matrix", "chain_frequenci
            "mujoco_chain_frequencies", "mujoco_static_tip_sag"]
 
 SAG_ANGLE = math.radians(30.0)  # rad: the paper's start angle
+
+
+def _linalg():
+    """scipy.linalg, imported when a fit or a check needs it (~0.1 s), not by every plant built."""
+    from scipy import linalg
+
+    return linalg
 
 
 def hinge_positions(boom: BoomParams) -> np.ndarray:
@@ -77,7 +83,7 @@ def chain_frequencies(boom: BoomParams, scales: np.ndarray, n_modes: int = 3,
     k = _stiffness(boom, scales)
     m = chain_mass_matrix(boom, payload)
     n = k.size
-    mu = linalg.eigh(m, np.diag(k), subset_by_index=[n - n_modes, n - 1], eigvals_only=True)
+    mu = _linalg().eigh(m, np.diag(k), subset_by_index=[n - n_modes, n - 1], eigvals_only=True)
     return 1.0 / np.sqrt(mu[::-1])
 
 
@@ -92,7 +98,7 @@ def chain_hinged_frequencies(boom: BoomParams, scales: np.ndarray, n_modes: int 
     skip = 1 if root_stiffness == 0.0 else 0
     shift = boom.EI / (boom.mass * boom.length**3)  # K + σM > 0 with the rigid mode in
     n = k.size
-    mu = linalg.eigh(m, np.diag(k) + shift * m, eigvals_only=True,
+    mu = _linalg().eigh(m, np.diag(k) + shift * m, eigvals_only=True,
                      subset_by_index=[n - n_modes - skip, n - 1])
     lam = 1.0 / mu[::-1] - shift
     return np.sqrt(np.clip(lam[skip:], 0.0, None))
@@ -127,7 +133,7 @@ def chain_static_tip_sag(boom: BoomParams, scales: np.ndarray, theta: float = SA
     f = mu * lever**2 / 2.0 + mp * lever
     if axial_load:
         k = k - boom.gravity * math.sin(theta) * _axial_stiffness(boom, mp)
-    q = linalg.solve(k, -boom.gravity * math.cos(theta) * f, assume_a="sym")
+    q = _linalg().solve(k, -boom.gravity * math.cos(theta) * f, assume_a="sym")
     return float(q @ lever)
 
 
@@ -155,7 +161,7 @@ def mujoco_chain_frequencies(model, links: int, n_modes: int = 3) -> np.ndarray:
     mujoco.mj_fullM(model, data, full)
     dofs = _flex_dofs(model, links)
     k = np.array([model.jnt_stiffness[model.dof_jntid[d]] for d in dofs])
-    w2 = linalg.eigh(np.diag(k), full[np.ix_(dofs, dofs)], eigvals_only=True,
+    w2 = _linalg().eigh(np.diag(k), full[np.ix_(dofs, dofs)], eigvals_only=True,
                      subset_by_index=[0, n_modes - 1])
     return np.sqrt(w2)
 

@@ -7,8 +7,6 @@ memory and on disk beside the compiled code (keyed on the boom and the platform)
 from __future__ import annotations
 
 import dataclasses
-import json
-import os
 import threading
 from dataclasses import dataclass
 
@@ -87,37 +85,13 @@ def hinge_distribution(boom: BoomParams) -> HingeDistribution:
     return hit
 
 
-def _disk_key(key: tuple) -> str:
-    """What a fit on disk is kept under: the boom and the kernels that decide the fit's last
-    bits here (:func:`mjflex._platform.fingerprint`: numpy's SIMD features, OpenBLAS's kernel),
-    so a cache folder shared between machines never serves one machine's fit to another."""
-    from mjflex._platform import fingerprint
-
-    return f"{key!r};{fingerprint()}"
-
-
-def _fit_path(key: tuple):
-    """Where a fit computed here is kept between processes: one file per boom and platform
-    (:func:`_disk_key`), beside the compiled code, in the folder keyed on mjflex's sources and
-    versions (:func:`mjflex._jit.cache_key`), so a change of the fit's code never reuses an old
-    one; None where nothing can be cached."""
-    import hashlib
-
-    from mjflex._jit import CACHE_DIR
-
-    if CACHE_DIR is None:
-        return None
-    digest = hashlib.sha256(_disk_key(key).encode()).hexdigest()[:16]
-    return CACHE_DIR / f"hinge-fit-{digest}.json"
-
-
 def _disk_fit(key: tuple) -> tuple | None:
-    path = _fit_path(key)
-    try:
-        stored = json.loads(path.read_text()) if path is not None else None
-    except (OSError, ValueError):  # none yet, or unreadable: fit again
-        return None
-    if not (isinstance(stored, dict) and stored.get("key") == _disk_key(key)):
+    """A fit computed here before (:mod:`mjflex._disk_cache`, keyed on the boom and the
+    platform), or None."""
+    from mjflex import _disk_cache
+
+    stored = _disk_cache.load("hinge-fit", repr(key))
+    if stored is None:
         return None
     coefficients, worst = stored.get("coefficients"), stored.get("worst")
     if not (isinstance(coefficients, list) and all(isinstance(c, float) for c in coefficients)
@@ -127,19 +101,10 @@ def _disk_fit(key: tuple) -> tuple | None:
 
 
 def _store_fit(key: tuple, coefficients: np.ndarray, worst: float) -> None:
-    """Keep a fit on disk (written whole to a temporary file, then renamed: a reader never sees
-    half of one)."""
-    path = _fit_path(key)
-    if path is None:
-        return
-    text = json.dumps({"key": _disk_key(key), "coefficients": [float(c) for c in coefficients],
-                       "worst": float(worst)})
-    tmp = path.with_name(f"{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
-    try:
-        tmp.write_text(text)
-        os.replace(tmp, path)
-    except OSError:  # a full or read-only disk: the fit is simply not kept
-        tmp.unlink(missing_ok=True)
+    from mjflex import _disk_cache
+
+    _disk_cache.store("hinge-fit", repr(key), {"coefficients": [float(c) for c in coefficients],
+                                               "worst": float(worst)})
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:

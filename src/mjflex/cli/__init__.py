@@ -80,6 +80,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if exiting:  # SIGINT and SIGTERM through one handler; a Ctrl-C swallowed by a callback
         _interrupt.install()  # from C is raised again (mjflex._interrupt)
         single_threaded_blas()
+        # no subcommand renders with MuJoCo: its GL backend (glfw, ~0.07 s of a run's start-up)
+        # is not loaded, unless the environment picks one
+        os.environ.setdefault("MUJOCO_GL", "disable")
     parser = build_parser()
     argv = join_negative_values(list(sys.argv[1:] if argv is None else argv))
     try:

@@ -23,7 +23,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import linalg
 
 from mjflex._jit import jit
 from mjflex.analytic import ArmModel, arm_drift_and_input, make_rk4_step
@@ -84,22 +83,48 @@ def design_observer(arm: ArmModel, theta_d: float, q1_d: float, dt: float,
     slower gains did not work on the chain.
     """
     noise = noise if noise is not None else ObserverConfig()
-    sigma_torque, sigma_theta, sigma_tip = noise.sigma_torque, noise.sigma_theta, noise.sigma_tip
+    sigmas = (noise.sigma_torque, noise.sigma_theta, noise.sigma_tip)
     a, b = linearize(arm, theta_d, q1_d)
+    gain, poles = _kalman_gain(a, b, float(arm.C1), dt, sigmas)
+    return ObserverDesign(gain, poles, *sigmas, dt)
+
+
+def _kalman_gain(a: np.ndarray, b: np.ndarray, c1: float, dt: float,
+                 sigmas: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`design_observer`'s gain (4, 2) and continuous-equivalent poles (4,) [1/s] of the
+    model linearised as (A, B), computed once per platform and kept on disk
+    (:mod:`mjflex._disk_cache`: a run's start-up then imports no SciPy and solves no Riccati
+    equation; what it reads is what it would compute here, to the bit)."""
+    from mjflex import _disk_cache
+
+    key = repr((a.tolist(), b.tolist(), c1, dt, sigmas))
+    stored = _disk_cache.load("observer", key)
+    try:
+        gain = np.array(stored["gain"], dtype=float).reshape(4, 2)
+        poles = np.array(stored["re"], dtype=float) + 1j * np.array(stored["im"], dtype=float)
+        if poles.shape == (4,) and np.all(np.isfinite(gain)) and np.all(np.isfinite(poles)):
+            return gain, poles
+    except (TypeError, KeyError, ValueError):  # none stored, or a damaged file
+        pass
+    from scipy import linalg  # ~0.1 s of imports, only when nothing is stored
+
+    sigma_torque, sigma_theta, sigma_tip = sigmas
     phi = linalg.expm(a * dt)
     # ZOH input matrix: ∫0^dt e^{Aτ} dτ B via the augmented exponential
     aug = np.zeros((5, 5))
     aug[:4, :4] = a * dt
     aug[:4, 4] = b * dt
     gamma = linalg.expm(aug)[:4, 4]
-    c = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, arm.C1, 0.0, 0.0]])
+    c = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, c1, 0.0, 0.0]])
     q = np.outer(gamma, gamma) * sigma_torque**2
     r = np.diag([sigma_theta**2, sigma_tip**2])
     p = linalg.solve_discrete_are(phi.T, c.T, q, r)  # a priori covariance
     gain = p @ c.T @ np.linalg.inv(c @ p @ c.T + r)
     z = np.linalg.eigvals((np.eye(4) - gain @ c) @ phi)
-    return ObserverDesign(gain, np.log(z.astype(complex)) / dt, sigma_torque, sigma_theta,
-                          sigma_tip, dt)
+    poles = np.log(z.astype(complex)) / dt
+    _disk_cache.store("observer", key, {"gain": gain.ravel().tolist(),
+                                        "re": poles.real.tolist(), "im": poles.imag.tolist()})
+    return gain, poles
 
 
 @jit
