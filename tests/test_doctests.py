@@ -7,7 +7,8 @@ import pytest
 
 MODULES = ["mjflex.rollout", "mjflex.plants.mujoco_plant", "mjflex.plants.analytic_plant",
            "mjflex.controllers.open_loop", "mjflex.controllers.backstepping",
-           "mjflex.controllers.crane", "mjflex.controllers.config"]
+           "mjflex.controllers.crane", "mjflex.controllers.config", "mjflex.simulate",
+           "mjflex.robustness"]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -1,6 +1,7 @@
 """The stress suite (``mjflex robustness``): every class of case a crane controller must survive.
 
-Classes (each on the chosen preset; the suite runs both presets by default):
+Classes (:func:`suite` builds them on one preset; ``mjflex robustness`` runs both, ``paper``
+and ``realistic``, by default):
 
 - ``grid``: payload 0-600 kg x β_e 1e9-2e9 (Table 1's ranges), 30 -> 60 deg;
 - ``stroke``: starts anywhere in the stroke, up and down, short and long moves;
@@ -14,13 +15,36 @@ Classes (each on the chosen preset; the suite runs both presets by default):
 - ``links``: chains of 5, 20 and 40 links (each at a stable physics step);
 - ``supply``: supply pressures 6-35 MPa.
 
-A case passes (:func:`judge`) when the run never touches a stroke end, its status is
-``settled``, its final error is at most 0.1 deg, every move segment settles within its limit
-(1.3 x ``min_move_time_s`` + 0.5 s on ``realistic``; the same but at least 1.5 s on ``paper``,
-whose grid target is 1.5 s), the boom is back inside its band within 1.5 s of every payload
-change or force event, and, with sensor noise on, the spool makes at most 3 significant
-reversals per second (increments of at least 10 % of the peak spool). These are issue 13's
-targets; the numbers are in :data:`LIMITS`.
+Every case starts at rest on the MuJoCo plant (``RunSpec``'s default) and runs 6 s (``stroke``
+and ``supply``: 8 s; ``sequence``: 12 s). :func:`suite` gives 46 cases per preset for the crane
+controller (28 with ``quick``), 44 (26) for a controller without ``ei_scale``.
+
+The pass criteria: a case passes (:func:`judge`) when the run never touches a stroke end, its
+status is ``settled``, its final error is at most 0.1 deg, every move segment settles within
+its limit (1.3 x ``min_move_time_s`` + 0.5 s on ``realistic``; the same but at least 1.5 s on
+``paper``, whose grid target is 1.5 s), the boom is back inside its band within 1.5 s of every
+payload change or force event, and, with sensor noise on, the spool makes at most 3
+significant reversals per second (increments of at least 10 % of the peak spool). These are
+issue 13's targets; the numbers are in :data:`LIMITS`. In detail, all of:
+
+1. ``end_stop_time_s`` == 0 (no time on an end stop);
+2. ``status`` is ``settled`` (not diverged, no end stop, every segment settled:
+   :func:`mjflex.metrics.run_status`);
+3. |``final_error_deg``| <= ``LIMITS["final_error_deg"]`` (0.1 deg, against the last target);
+4. every segment with a step (a hold, 0 deg, is judged by 5. only) settles within
+   ``settle_factor`` x t_open + ``settle_offset_s`` (1.3 x t_open + 0.5 s), on ``paper`` at
+   least ``paper_settle_floor_s`` (1.5 s); t_open is the time the fully open valve takes
+   over the segment's move from rest (:func:`mjflex.simulate.fully_open_move_time`: the run's
+   ``min_move_time_s`` for the first segment, a side run from the previous target for the
+   others); a segment with no such time fails;
+5. after each payload change and tip force (its start and, for a pulse, its end) the boom is
+   back in its segment's band for good within ``recovery_s`` (1.5 s); an event that comes
+   before its segment first entered the band (during a move) is covered by 4. instead;
+6. only where ``params.sim.sensor_noise`` > 0: ``significant_spool_cmd_reversals_per_s`` <=
+   ``significant_reversals_per_s`` (3 per second; reversals of the spool command counted over
+   increments of at least 10 % of its peak).
+
+A run that could not be set up or run fails with its error as the reason.
 """
 
 from __future__ import annotations
@@ -50,7 +74,18 @@ LIMITS = {
 
 @dataclass(frozen=True)
 class Case:
-    """One stress case: its class, a label and the run."""
+    """One stress case: its class, a label and the run.
+
+    Attributes
+    ----------
+    cls : str
+        Its class, one of :data:`CLASSES`.
+    label : str
+        What the case is, with its numbers (units in the text), e.g.
+        ``"m_p 0 kg, beta_e 1e+09 Pa"``.
+    spec : RunSpec
+        The run (angles [rad], duration [s], its timeline of moves and events).
+    """
 
     cls: str
     label: str
@@ -74,7 +109,38 @@ def _case(cls: str, label: str, params: Params, preset: str, controller: str, th
 def suite(preset: str, controller: str = "crane", quick: bool = False,
           options: dict[str, Any] | None = None) -> list[Case]:
     """Every case of the suite on ``preset`` for ``controller`` (``quick``: a few per class;
-    ``options`` go to every case's controller)."""
+    ``options`` go to every case's controller).
+
+    Parameters
+    ----------
+    preset : str
+        A preset name (:func:`mjflex.presets.preset_params`), e.g. ``"paper"``,
+        ``"realistic"``; each case's parameters are the preset's with the case's changes.
+    controller : str
+        A name of :data:`~mjflex.registry.CONTROLLERS` (default ``"crane"``); the ``ei``
+        class only for a controller that takes ``ei_scale``.
+    quick : bool
+        A subset of every class (28 cases for the crane instead of 46).
+    options : dict, optional
+        Controller options for every case; a case's own options (the ``ei`` class's
+        ``ei_scale``) win.
+
+    Returns
+    -------
+    list of Case
+        Class by class as listed in the module docstring (the pick-up and drop cases
+        interleaved).
+
+    Examples
+    --------
+    >>> from collections import Counter
+    >>> from mjflex.robustness import suite
+    >>> cases = suite("paper")
+    >>> len(cases), len(suite("paper", quick=True)), len(suite("paper", "backstepping"))
+    (46, 28, 44)
+    >>> Counter(c.cls for c in cases)["grid"], cases[0].label
+    (12, 'm_p 0 kg, beta_e 1e+09 Pa')
+    """
     cases = _suite(preset, controller, quick)
     if options:
         cases = [replace(c, spec=replace(c.spec, options={**options, **c.spec.options}))
@@ -173,7 +239,44 @@ def _recovery(result: RunResult) -> float | None:
 
 
 def judge(case: Case, result: RunResult | str) -> dict[str, Any]:
-    """The case's verdict and the numbers behind it (see the module docstring)."""
+    """The case's verdict and the numbers behind it (see the module docstring).
+
+    Parameters
+    ----------
+    case : Case
+        The case (its spec sets the preset's settling floor, the moves and events judged and
+        whether sensor noise is on).
+    result : RunResult or str
+        Its run, or the text of the error that stopped it (the case then fails with it).
+
+    Returns
+    -------
+    dict
+        ``class``, ``label``, ``pass`` (bool) and ``why`` (every failed criterion, ``"; "``
+        separated, empty on a pass); for a run also ``settling_time_s`` (the longest segment
+        settling [s], None if no segment with a step settled), ``settle_ratio`` (the worst
+        settling over its limit, inf if a segment never settles), ``final_error_deg`` [deg],
+        ``max_deviation_deg`` (the largest deviation after first settling over the segments
+        [deg]; a segment that never first settled counts 0),
+        ``recovery_s`` (the longest time back into the band after an event [s], inf if never),
+        ``significant_reversals_per_s`` and ``spool_cmd_reversals_per_s`` [1/s],
+        ``min_move_time_s`` [s] (the run's, None where it does not report one) and ``status``.
+
+    Examples
+    --------
+    The first grid case (0 kg, β_e 1e9 Pa, 30 -> 60 deg) on the analytic arm for 2 s:
+
+    >>> from dataclasses import replace
+    >>> from mjflex.robustness import judge, suite
+    >>> from mjflex.simulate import run
+    >>> case = suite("paper")[0]
+    >>> case = replace(case, spec=replace(case.spec, plant="analytic", duration=2.0))
+    >>> verdict = judge(case, run(case.spec))
+    >>> verdict["pass"], verdict["status"], round(verdict["settle_ratio"], 1)
+    (True, 'settled', 0.4)
+    >>> judge(case, "SimulationError: diverged")["why"]
+    'SimulationError: diverged'
+    """
     if isinstance(result, str):
         return {"class": case.cls, "label": case.label, "pass": False, "why": result}
     m = result.metrics
@@ -234,7 +337,25 @@ def judge(case: Case, result: RunResult | str) -> dict[str, Any]:
 
 def run_suite(cases: list[Case], workers: int = 1,
               progress: Callable[[int, Any], None] | None = None) -> list[dict[str, Any]]:
-    """Run and judge every case (in lockstep batches on ``workers`` cores)."""
+    """Run and judge every case (in lockstep batches on ``workers`` cores).
+
+    Parameters
+    ----------
+    cases : list of Case
+        The cases (:func:`suite`, :func:`with_controller`).
+    workers : int
+        Cores for the runs (:func:`mjflex.sweep.engines.run_many`; default 1: one after
+        another in this thread).
+    progress : callable, optional
+        ``progress(index, result)`` as each run finishes (``result`` a
+        :class:`~mjflex.simulate.RunResult` or the text of its error).
+
+    Returns
+    -------
+    list of dict
+        :func:`judge`'s verdict of each case, in the order of ``cases``; a case whose run
+        raised fails with the error's text, the others still run.
+    """
     from mjflex.sweep.engines import run_many
     from mjflex.sweep.points import run_guarded
 
@@ -245,7 +366,22 @@ def run_suite(cases: list[Case], workers: int = 1,
 
 def summarize(verdicts: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Per class: cases, passed, worst settling ratio (settling / its limit), worst |final
-    error|, worst deviation after first settling, worst recovery, worst significant reversals."""
+    error|, worst deviation after first settling, worst recovery, worst significant reversals.
+
+    Parameters
+    ----------
+    verdicts : list of dict
+        :func:`judge`'s verdicts (:func:`run_suite`).
+
+    Returns
+    -------
+    list of dict
+        One row per class present, in the order of :data:`CLASSES`: ``class``, ``cases``,
+        ``passed``, and the largest magnitude over the class's cases of each number (None if
+        no case has it): ``worst_settle_ratio`` [-], ``worst_settling_s`` [s],
+        ``worst_final_error_deg`` [deg], ``worst_deviation_deg`` [deg], ``worst_recovery_s``
+        [s] and ``worst_significant_reversals`` [1/s].
+    """
     rows = []
     for cls in CLASSES:
         vs = [v for v in verdicts if v["class"] == cls]
@@ -265,7 +401,32 @@ def summarize(verdicts: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def table(rows: list[dict[str, Any]], title: str) -> str:
-    """A Markdown table of :func:`summarize`'s rows."""
+    """A Markdown table of :func:`summarize`'s rows.
+
+    Parameters
+    ----------
+    rows : list of dict
+        :func:`summarize`'s rows.
+    title : str
+        The heading (``### title``).
+
+    Returns
+    -------
+    str
+        The heading, one line per class (settling [s] with its ratio to the limit, final
+        error and deviation [deg], recovery [s], significant reversals [1/s]; ``-`` for a
+        missing number, ``never`` for an infinite one) and a last line of the cases passed.
+
+    Examples
+    --------
+    >>> from mjflex.robustness import judge, suite, summarize, table
+    >>> cases = suite("paper", quick=True)
+    >>> rows = summarize([judge(c, "not run") for c in cases])
+    >>> rows[0]["class"], rows[0]["cases"], rows[0]["passed"]
+    ('grid', 4, 0)
+    >>> print(table(rows, "not run").splitlines()[-1])
+    0/28 cases pass (0 %).
+    """
     def f(v: float | None, fmt: str) -> str:
         return "-" if v is None else ("never" if v == math.inf else format(v, fmt))
     out = [f"### {title}", "",
@@ -286,7 +447,22 @@ def table(rows: list[dict[str, Any]], title: str) -> str:
 
 def with_controller(cases: list[Case], controller: str) -> list[Case]:
     """The same cases for another controller, their options dropped (the ``ei`` class only
-    for a controller that takes ``ei_scale``, with it: :data:`mjflex.registry.CONTROLLERS`)."""
+    for a controller that takes ``ei_scale``, with it: :data:`mjflex.registry.CONTROLLERS`).
+
+    Parameters
+    ----------
+    cases : list of Case
+        Cases of :func:`suite` (built for any controller).
+    controller : str
+        A name of :data:`~mjflex.registry.CONTROLLERS`.
+
+    Returns
+    -------
+    list of Case
+        The cases with ``controller`` and no options, but the ``ei`` cases, which keep their
+        ``ei_scale`` and are left out for a controller that does not take it (46 crane cases
+        give 44 for ``backstepping``).
+    """
     takes_ei = controller_entry(controller).ei_scale
     return [replace(c, spec=replace(c.spec, controller=controller,
                                     options=dict(c.spec.options) if c.cls == "ei" else {}))

@@ -42,7 +42,61 @@ __all__ = ["CONTROLLERS", "PLANTS", "RunSpec", "RunResult", "make_controller", "
 
 @dataclass(frozen=True)
 class RunSpec:
-    """What to simulate. Angles in radians; ``options`` go to the controller."""
+    """What to simulate. Angles in radians; ``options`` go to the controller.
+
+    Attributes
+    ----------
+    params : Params
+        Every plant parameter, SI (:class:`~mjflex.params.Params`; default: ``Params()``, the
+        paper preset, Table 1).
+    controller : str
+        A name of :data:`~mjflex.registry.CONTROLLERS` (default ``"backstepping"``, the
+        paper's hybrid controller).
+    plant : str
+        A name of :data:`~mjflex.registry.PLANTS` (default ``"mujoco"``; ``"analytic"``: the
+        corrected one-mode arm).
+    theta0 : float
+        Initial joint angle, the boom at rest [rad] (default 30 deg = 0.5236 rad).
+    theta_final : float
+        Target [rad] (default 60 deg = 1.0472 rad); with a ``timeline``, its first move's.
+    duration : float
+        Simulated time [s] (default 5.0).
+    poles : tuple of complex
+        Sliding-surface poles [1/s] of the sliding-surface controllers (default ``CASE_A``:
+        -5, -3 ± 5i, the paper's case A, Sec. 4.1); the other controllers ignore them.
+    observer : bool or None
+        Sliding-surface controllers: take the state from the modal observer on the sensors
+        instead of the plant's raw states; None (default): on where the plant's registry entry
+        says ``estimates`` (the MuJoCo plant), off elsewhere (the analytic plant).
+    identify : bool or None
+        Sliding-surface controllers: payload identification and EI calibration at reset; None
+        (default) as ``observer``.
+    compiled : bool or None
+        The plant's compiled engine (True), its plain-Python reference (False), or the compiled
+        one where available (None, default); ignored by a plant without one (analytic).
+    options : dict
+        Keyword options of the controller, by name (its config's fields, e.g.
+        :class:`~mjflex.controllers.config.HybridConfig`); they override ``observer`` and
+        ``identify``. A name that is not an option is refused when the controller is built.
+    timeline : Timeline or None
+        Moves and events (:mod:`mjflex.timeline`); None (default): one move to
+        ``theta_final`` at 0 s.
+    preset : str
+        The preset ``params`` were built on (default ``"paper"``): reported in the record and
+        read by :func:`wants_min_move_time`, never applied to ``params`` here.
+
+    Examples
+    --------
+    >>> from mjflex.simulate import RunSpec, run
+    >>> spec = RunSpec(controller="backstepping", plant="analytic", duration=2.0)
+    >>> result = run(spec)                         # 30 -> 60 deg, case A
+    >>> result.metrics["status"], round(result.metrics["settling_time_s"], 2)
+    ('settled', 1.17)
+    >>> RunSpec(plant="analytic", duration=0.0).validate()
+    Traceback (most recent call last):
+    ...
+    ValueError: duration must be > 0 s, got 0
+    """
 
     params: Params = field(default_factory=Params)
     controller: str = "backstepping"
@@ -59,19 +113,53 @@ class RunSpec:
     preset: str = "paper"  # the preset ``params`` were built on (reported, not applied here)
 
     def moves(self) -> Timeline:
-        """The run's timeline (one move to ``theta_final`` unless ``timeline`` is given)."""
+        """The run's timeline (one move to ``theta_final`` unless ``timeline`` is given).
+
+        Returns
+        -------
+        Timeline
+            ``timeline``, or :func:`~mjflex.timeline.single_move` to ``theta_final`` [rad].
+        """
         return self.timeline if self.timeline is not None else single_move(self.theta_final)
 
     def estimation(self) -> tuple[bool, bool]:
         """(observer, identify) with the plant-dependent defaults resolved (on where the
-        plant's registry entry says ``estimates``)."""
+        plant's registry entry says ``estimates``).
+
+        Returns
+        -------
+        tuple of bool
+            ``(observer, identify)``: each field as given, or, where None, whether the plant's
+            :data:`~mjflex.registry.PLANTS` entry says ``estimates`` (False for a plant that
+            is not registered).
+        """
         entry = PLANTS.get(self.plant)
         auto = entry is not None and entry.estimates
         return (auto if self.observer is None else self.observer,
                 auto if self.identify is None else self.identify)
 
     def validate(self) -> None:
-        """Raise ValueError naming the first bad field."""
+        """Raise ValueError naming the first bad field.
+
+        Refused, in this order: a ``controller`` or ``plant`` that is not registered
+        (:class:`~mjflex.errors.ParameterError`); a ``duration`` that is not a finite number
+        > 0 s, or shorter than one control tick (1 / ``params.sim.control_rate``); for a
+        sliding-surface controller, ``poles`` that are not three, finite, in the open left half
+        plane and closed under conjugation (:class:`~mjflex.controllers.surface.PoleError`);
+        a ``timeline`` whose first target is not ``theta_final``; a ``theta0`` or any target
+        that is not finite or lies outside the cylinder's stroke or within 0.5 deg of an end
+        stop (on the paper preset: 15.5 to 89.5 deg allowed); a move or event at or after
+        ``duration`` or off a control tick, a tip force lasting not a whole number of ticks
+        (:class:`~mjflex.timeline.ScenarioError`). Every one is a ValueError.
+
+        Not checked here: the sizes :func:`check_size` caps (the CLI calls it) and the names in
+        ``options`` (refused when :func:`make_controller` builds the controller).
+
+        Raises
+        ------
+        ValueError
+            Naming the first bad field and what it accepts.
+        """
         controller = controller_entry(self.controller)
         plant_entry(self.plant)
         if not (self.duration > 0.0 and math.isfinite(self.duration)):
@@ -99,6 +187,22 @@ class RunSpec:
 
 @dataclass
 class RunResult:
+    """One run's outcome (:func:`run`).
+
+    Attributes
+    ----------
+    spec : RunSpec
+        What was run.
+    trajectory : Trajectory
+        Every signal at every control tick, SI units and radians
+        (:class:`~mjflex.recorder.Trajectory`).
+    metrics : dict
+        :func:`~mjflex.metrics.compute_metrics`' metrics, each named with its unit (``_s``
+        [s], ``_deg`` [deg], ``_m`` [m], ``_nm`` [N·m], ``_pa`` [Pa], ``_j`` [J], ``_pct``
+        [%], ``_per_s`` [1/s]), plus ``min_move_time_s`` [s] (:func:`fully_open_move_time`;
+        None where :func:`wants_min_move_time` is False or the side run did not get there).
+    """
+
     spec: RunSpec
     trajectory: Trajectory
     metrics: dict[str, Any]
@@ -106,7 +210,26 @@ class RunResult:
 
 def make_controller(spec: RunSpec) -> Controller:
     """The controller a spec names (its :data:`~mjflex.registry.CONTROLLERS` entry), with its
-    options; a sliding-surface controller also gets the spec's poles, observer and identify."""
+    options; a sliding-surface controller also gets the spec's poles, observer and identify.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        Its ``controller`` and ``options`` are read; for a sliding-surface controller also
+        ``poles`` [1/s] and :meth:`RunSpec.estimation` (``options`` win over the latter two).
+        The other controllers ignore ``poles``, ``observer`` and ``identify``.
+
+    Returns
+    -------
+    Controller
+        A new controller, not yet reset.
+
+    Raises
+    ------
+    ValueError
+        An unregistered ``controller`` (:class:`~mjflex.errors.ParameterError`), or an option
+        the controller does not take or refuses.
+    """
     entry = controller_entry(spec.controller)
     factory = entry.factory_callable()
     if not entry.surface:
@@ -210,7 +333,21 @@ def wants_min_move_time(controller: str, preset: str) -> bool:
     """Whether a run of ``controller`` on ``preset`` reports ``min_move_time_s``
     (:func:`fully_open_move_time`; required on crane runs, DESIGN): the runs of a controller
     whose registry entry says ``reports_min_move_time`` (the crane controller) and every run on
-    the realistic preset. Elsewhere the metric is null without a side run."""
+    the realistic preset. Elsewhere the metric is null without a side run.
+
+    Parameters
+    ----------
+    controller : str
+        A controller's name (one not in :data:`~mjflex.registry.CONTROLLERS` counts as not
+        reporting it).
+    preset : str
+        The run's preset name (``RunSpec.preset``).
+
+    Returns
+    -------
+    bool
+        True where the run is to carry the side run's time.
+    """
     entry = CONTROLLERS.get(controller)
     return (entry is not None and entry.reports_min_move_time) or preset == "realistic"
 
@@ -233,7 +370,48 @@ def _metrics(spec: RunSpec, traj: Trajectory) -> dict[str, Any]:
 def run(spec: RunSpec, on_tick: Any = None, *, stop: Any = None) -> RunResult:
     """Validate ``spec``, run it, and compute the metrics (``on_tick(obs, spool, diagnostics)``
     is called every control tick, e.g. for progress; ``stop``: a ``threading.Event`` that
-    abandons the run when set, :class:`~mjflex.rollout.RunCancelled`)."""
+    abandons the run when set, :class:`~mjflex.rollout.RunCancelled`).
+
+    Parameters
+    ----------
+    spec : RunSpec
+        What to run (:meth:`RunSpec.validate` first).
+    on_tick : callable, optional
+        ``on_tick(obs, spool, diagnostics)`` after every control tick: the
+        :class:`~mjflex.interface.Observation`, the spool command [m] and the law's
+        diagnostics (dict); with it the run takes the Python tick
+        (:func:`~mjflex.rollout.rollout_many`).
+    stop : threading.Event, optional
+        Set from another thread to abandon the run
+        (:class:`~mjflex.rollout.RunCancelled` is raised).
+
+    Returns
+    -------
+    RunResult
+        The spec, the trajectory and its metrics (``min_move_time_s`` [s] included where
+        :func:`wants_min_move_time`).
+
+    Raises
+    ------
+    ValueError
+        A spec :meth:`RunSpec.validate` or the controller refuses.
+
+    Notes
+    -----
+    A run that diverges or leaves the stroke is not an exception: its trajectory stops there
+    and ``metrics["status"]`` says so (``diverged``, ``end_stop``).
+
+    Examples
+    --------
+    The open-loop valve step on the analytic arm, 30 -> 60 deg:
+
+    >>> from mjflex.simulate import RunSpec, run
+    >>> result = run(RunSpec(controller="open-loop", plant="analytic", duration=2.0))
+    >>> result.trajectory.t.size, result.metrics["status"]     # 2000 ticks and the last
+    (2001, 'settled')
+    >>> round(result.metrics["final_error_deg"], 1)                 # it overshoots a little
+    0.3
+    """
     traj = rollout_many([_task(spec)], on_tick=on_tick, stop=stop)[0]
     return RunResult(spec, traj, _metrics(spec, traj))
 
@@ -267,7 +445,31 @@ def run_batch(specs: list[RunSpec],
     loop, which releases the GIL, run whole (set-up, rollout, metrics) on numba's thread count
     of threads, ``on_result(index, result)`` called as each finishes; the others in lockstep
     (:func:`~mjflex.rollout.rollout_many`: their physics steps together on all cores),
-    ``on_result`` called for each at the end."""
+    ``on_result`` called for each at the end.
+
+    Parameters
+    ----------
+    specs : list of RunSpec
+        The runs.
+    on_result : callable, optional
+        ``on_result(index, result)`` per spec, ``index`` its place in ``specs``, ``result``
+        what the returned list holds there.
+
+    Returns
+    -------
+    list of RunResult or str
+        In the order of ``specs``: each run's :class:`RunResult`, or ``"ExceptionName:
+        message"`` of a spec that could not be set up or run.
+
+    Examples
+    --------
+    >>> from mjflex.simulate import RunSpec, run_batch
+    >>> good = RunSpec(controller="open-loop", plant="analytic", duration=0.5)
+    >>> bad = RunSpec(controller="open-loop", plant="analytic", duration=-1.0)
+    >>> out = run_batch([good, bad])
+    >>> type(out[0]).__name__, out[1]
+    ('RunResult', 'ValueError: duration must be > 0 s, got -1')
+    """
     from mjflex.rollout import _threads, run_on_threads
 
     threads = min(len(specs), _threads())
@@ -303,7 +505,24 @@ def run_batch(specs: list[RunSpec],
 
 def record(result: RunResult) -> dict[str, Any]:
     """The ``simulate --json`` object: metrics, then ``params`` (every parameter by its --set
-    name, plus controller, plant, angles, duration and the controller's gains)."""
+    name, plus controller, plant, angles, duration and the controller's gains).
+
+    Parameters
+    ----------
+    result : RunResult
+        A finished run.
+
+    Returns
+    -------
+    dict
+        ``result.metrics`` (units in the names), then ``"params"``: every plant parameter by
+        its ``--set`` name (SI), ``preset``, ``controller``, ``plant``, ``moves`` (``at_s``
+        [s], ``theta_deg`` [deg]), ``events`` (``at_s`` [s] with ``payload_kg`` [kg], or
+        ``tip_force_n`` [N] (x, z) and ``duration_s`` [s]), ``compiled`` (bool),
+        ``theta0_deg`` and ``theta_final_deg`` [deg], ``duration_s`` [s], then the
+        controller's gains (its ``gains()``). Non-finite floats are left as they are
+        (:func:`jsonable` replaces them).
+    """
     traj = result.trajectory
     timeline = result.spec.moves()
     params = {**traj.params, "preset": result.spec.preset, "controller": traj.controller,
@@ -327,7 +546,28 @@ def _event_record(event: Any) -> dict[str, Any]:
 
 def summary_line(rec: dict[str, Any]) -> str:
     """One line saying how a run ended: its status, the settling and the final error of each
-    segment that did not settle (a run never reports success it did not have)."""
+    segment that did not settle (a run never reports success it did not have).
+
+    Parameters
+    ----------
+    rec : dict
+        A run's record (:func:`record`, or its metrics): ``status`` and ``segments`` are
+        read, ``failure`` and ``end_stop_time_s`` [s] where they apply.
+
+    Returns
+    -------
+    str
+        ``"<status>: "`` then per segment its target [deg], its start [s] (after the first),
+        and either its settling time [s] and final error [deg] or ``not settled`` with the
+        final error and the band [deg]; a diverged run gives ``"diverged: <failure>"``.
+
+    Examples
+    --------
+    >>> from mjflex.simulate import RunSpec, record, run, summary_line
+    >>> result = run(RunSpec(controller="open-loop", plant="analytic", duration=2.0))
+    >>> summary_line(record(result))
+    'settled: -> 60 deg: settled in 1.89 s, error +0.33 deg'
+    """
     segs = rec.get("segments") or []
     status = rec["status"]
     if status == "diverged":
@@ -351,7 +591,18 @@ def summary_line(rec: dict[str, Any]) -> str:
 
 
 def jsonable(obj: Any) -> Any:
-    """``obj`` with non-finite floats replaced by None (JSON null): no NaN in an output file."""
+    """``obj`` with non-finite floats replaced by None (JSON null): no NaN in an output file.
+
+    Parameters
+    ----------
+    obj : object
+        A float, or dicts, lists and tuples of them (nested); anything else is kept.
+
+    Returns
+    -------
+    object
+        The same structure (tuples become lists) with every NaN and ±inf float None.
+    """
     if isinstance(obj, float) and not math.isfinite(obj):
         return None
     if isinstance(obj, dict):
@@ -364,7 +615,22 @@ def jsonable(obj: Any) -> Any:
 def write_csv(traj: Trajectory, path: str | Path) -> None:
     """One row per control tick: the contract's columns (SI, radians), then y and diagnostics.
 
-    ``-`` is stdout; a file is written whole or not at all (:mod:`mjflex.outputs`)."""
+    ``-`` is stdout; a file is written whole or not at all (:mod:`mjflex.outputs`).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        A run's trajectory (:attr:`RunResult.trajectory`).
+    path : str or Path
+        The file to write, ``"-"`` for stdout.
+
+    Notes
+    -----
+    The header row names the columns: :data:`~mjflex.rollout.SIGNALS` (``t`` [s], ``theta``
+    [rad], ``theta_dot`` [rad/s], ``q1``, ``q1_dot``, ``tip_deflection`` [m], ``spool`` [m],
+    ``torque`` [N·m], ``p1``, ``p2`` [Pa]), then every other recorded series (readings,
+    targets, ``y`` [m], the law's diagnostics); values with 10 significant digits.
+    """
     from mjflex.outputs import open_output
 
     cols = traj.columns()
@@ -397,7 +663,21 @@ _FRAME_RATE = 50.0  # the 3-D frames (mjflex.rollout): (links + 2) points x 3, h
 
 
 def trajectory_bytes(params: Params, duration: float) -> int:
-    """The memory [bytes] one run of ``duration`` seconds records (an upper estimate)."""
+    """The memory [bytes] one run of ``duration`` seconds records (an upper estimate).
+
+    Parameters
+    ----------
+    params : Params
+        Read for ``sim.control_rate`` [Hz] and ``boom.links``.
+    duration : float
+        Simulated time [s].
+
+    Returns
+    -------
+    int
+        Bytes [B]: 8 x (48 values per control tick + 2 x (3 (links + 2) + 4) per 3-D frame
+        at 50 Hz).
+    """
     ticks = duration * params.sim.control_rate + 1
     frames = duration * _FRAME_RATE + 1
     return int(8 * (ticks * _COLUMNS_PER_TICK + frames * 2 * (3 * (params.boom.links + 2) + 4)))
@@ -407,7 +687,25 @@ def check_size(params: Params, duration: float, *, runs: int = 1,
                option: str = "duration") -> None:
     """Refuse (ValueError naming ``option``) a run longer than :data:`MAX_DURATION_S`, of more
     than :data:`MAX_PHYSICS_STEPS` physics steps (naming ``timestep`` too), or ``runs`` runs whose
-    recorded trajectories would not fit :data:`MEMORY_BUDGET_BYTES`."""
+    recorded trajectories would not fit :data:`MEMORY_BUDGET_BYTES`.
+
+    Parameters
+    ----------
+    params : Params
+        Read for ``sim.timestep`` [s], ``sim.control_rate`` [Hz] and ``boom.links``.
+    duration : float
+        Simulated time per run [s].
+    runs : int
+        How many such runs one command records (default 1).
+    option : str
+        The option the message blames (default ``"duration"``).
+
+    Raises
+    ------
+    ValueError
+        Too long, too many physics steps, or beyond the memory budget; the message says the
+        most this allows.
+    """
     if not math.isfinite(duration) or duration > MAX_DURATION_S:
         raise ValueError(f"{option} must be <= {MAX_DURATION_S:g} s of simulated time (the cap "
                          f"per run), got {duration:g}")

@@ -37,16 +37,47 @@ C = TypeVar("C", bound="ControllerConfig")
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """Base of the configs: :meth:`replace` with names checked, :meth:`options` as a dict."""
+    """Base of the configs: :meth:`replace` with names checked, :meth:`options` as a dict.
+
+    Attributes
+    ----------
+    controller : str
+        Class attribute, not an option: the name the error messages give the options' owner
+        (``"controller"`` here; each config sets its controller's name).
+    """
 
     controller: ClassVar[str] = "controller"
 
     @classmethod
     def option_names(cls) -> tuple[str, ...]:
+        """Every option's name, in field order.
+
+        Returns
+        -------
+        tuple of str
+            The dataclass fields (the class attribute ``controller`` is not one).
+        """
         return tuple(f.name for f in dataclasses.fields(cls))
 
     def replace(self: C, **changes: Any) -> C:
-        """A copy with ``changes``; ValueError naming any name that is not an option."""
+        """A copy with ``changes``; ValueError naming any name that is not an option.
+
+        Parameters
+        ----------
+        **changes
+            New values by option name (units as the fields').
+
+        Returns
+        -------
+        ControllerConfig
+            A new config of the same type (``__post_init__``'s checks run on it).
+
+        Raises
+        ------
+        ValueError
+            Naming every unknown option, with a close valid name where there is one, and the
+            valid names.
+        """
         names = self.option_names()
         unknown = [n for n in changes if n not in names]
         if unknown:
@@ -57,7 +88,13 @@ class ControllerConfig:
         return dataclasses.replace(self, **changes)
 
     def options(self) -> dict[str, Any]:
-        """Every option by name (shallow: nested configs stay objects)."""
+        """Every option by name (shallow: nested configs stay objects).
+
+        Returns
+        -------
+        dict
+            ``{name: value}`` for every :meth:`option_names`.
+        """
         return {n: getattr(self, n) for n in self.option_names()}
 
 
@@ -65,7 +102,25 @@ class ControllerConfig:
 class ObserverConfig(ControllerConfig):
     """Noise levels that set the steady-state Kalman gain of the modal observer
     (:func:`~.estimation.design_observer`); the defaults gave continuous-equivalent error poles
-    ≈ −3 ± 2.9i and −36 ± 231i."""
+    ≈ −3 ± 2.9i and −36 ± 231i.
+
+    These are the design's assumptions, not the plant's sensor model (``sensor_noise`` and
+    ``sensor_resolution`` of :class:`~mjflex.params.Params`). The defaults are the prototype
+    observer's (docs/controller.md §9): ``design_observer`` notes that much faster or slower
+    gains did not work on the chain. Measured: on a default run (``RunSpec()``: MuJoCo plant,
+    paper preset, 30 -> 60 deg, EI calibrated) the defaults give error poles -2.97 ± 2.89i
+    and -35.6 ± 230.9i [1/s] (the run's ``observer_poles``).
+
+    Attributes
+    ----------
+    sigma_torque : float
+        Standard deviation of the white torque disturbance held over each control tick,
+        entering like the cylinder torque [N·m] (default 1.0e3).
+    sigma_theta : float
+        Standard deviation of the joint encoder's noise [rad] (default 1.0e-3, 1 mrad).
+    sigma_tip : float
+        Standard deviation of the tip-deflection sensor's noise [m] (default 1.0e-3, 1 mm).
+    """
 
     controller: ClassVar[str] = "observer"
 
@@ -83,7 +138,37 @@ def _observer_config(value: ObserverConfig | dict[str, float] | None) -> Observe
 @dataclass(frozen=True)
 class ModelBasedConfig(ControllerConfig):
     """What the two sliding-mode controllers share (:class:`~.model_based.ModelBasedController`):
-    the surface's poles, the nominal model, and where the state comes from."""
+    the surface's poles, the nominal model, and where the state comes from.
+
+    Attributes
+    ----------
+    poles : tuple of complex
+        Sliding-surface poles [1/s] (default ``CASE_A``: -5, -3 ± 5i, the paper's case A,
+        Sec. 4.1; ``CASE_B`` is -8, -5 ± 5i). Checked and made complex on construction
+        (three, finite, open left half plane, conjugate pairs; else
+        :class:`~.surface.PoleError`).
+    payload_hat : float
+        m̂_p, the payload of the nominal model [kg] (default 400.0,
+        :data:`~mjflex.table1.NOMINAL_PAYLOAD`, the paper's Sec. 4); replaced at reset by the
+        identified payload when ``identify``.
+    beta_hat : float
+        β̂_e, the bulk modulus of the nominal model [Pa] (default 1.5e9,
+        :data:`~mjflex.table1.NOMINAL_BETA`, the paper's Sec. 4).
+    identify : bool
+        At reset, replace ``payload_hat`` by the payload identified from the holding torque
+        (averaged over the rest readings) and scale the model's EI so that its static tip sag
+        equals the measured one (default False; ``RunSpec`` and the CLI turn it on for the
+        MuJoCo plant, docs/controller.md §9).
+    observer : bool
+        Take (θ, q1, θ̇, q̇1) from the modal observer on θ, w and the pressures instead of the
+        plant's raw states (default False; on for the MuJoCo plant as ``identify``).
+    ei_hat : float or None
+        The EI the controller believes before calibration [N·m²] (default None: the run's
+        own ``EI``).
+    observer_options : ObserverConfig
+        The observer's noise levels (default ``ObserverConfig()``; a dict of its fields is
+        accepted and checked).
+    """
 
     controller: ClassVar[str] = "model-based"
 
@@ -107,7 +192,36 @@ class ModelBasedConfig(ControllerConfig):
 @dataclass(frozen=True)
 class HybridConfig(ModelBasedConfig):
     """Gains and options of the hybrid sliding-mode + backstepping controller
-    (:func:`~.backstepping.design_hybrid`)."""
+    (:func:`~.backstepping.design_hybrid`).
+
+    The paper gives no gains; these defaults were chosen from the bounds and the sampling
+    rate (docs/errata.md, "Gains k, ε, K1, η1, η2"; values and reasoning in
+    docs/controller.md §5). Every attribute of :class:`ModelBasedConfig` too.
+
+    Attributes
+    ----------
+    sliding_rate : float
+        The boundary layer's rate k |λᵀĝ| / ε at the target [1/s] (default 300.0); sets ε.
+        A few times slower than ``z_rate`` (docs/controller.md §5, "Why these rates").
+    z_rate : float
+        The rate β̂ (K1 + η2) of the backstepping error z [1/s] (default 700.0); sets K1.
+        Capped by the sampled z-loop: ``design_hybrid`` refuses β_max (K1 + η2) T_s >= 1
+        (β_max = 2e9 Pa, Table 1) and a rate too slow for Eq. 44's η2.
+    k_margin : float
+        The switching gain k over the worst reaching requirement across Table 1's payloads
+        {0, 600} kg at the target [-] (default 1.5; must be >= 1). Per docs/controller.md §5
+        it only sets where T_s saturates (ε follows it to keep ``sliding_rate``).
+    spool_limit : float
+        Spool travel the law is limited to, ± [m] (default 1.0e-3, the ``spool_max`` of
+        both presets); the paper's law has none (deviation D3, docs/errata.md "What a
+        valve needs").
+    eta1_share : float
+        The share of ``z_rate`` that β̂ η1 χ3² adds at χ3 = (static torque) x
+        ``sliding_rate`` [-] (default 0.1, 10 %); sets η1.
+    tv_rate_torque : str
+        Ṫ_v predicted with the measured torque T_f (``"measured"``, default, deviation D2 of
+        docs/controller.md) or with T_v as the printed Eqs. 42-43 (``"printed"``).
+    """
 
     controller: ClassVar[str] = "backstepping"
 
@@ -122,7 +236,29 @@ class HybridConfig(ModelBasedConfig):
 @dataclass(frozen=True)
 class DirectSMCConfig(ModelBasedConfig):
     """Gains and options of the direct sliding-mode baseline
-    (:func:`~.direct_smc.design_direct_smc`)."""
+    (:func:`~.direct_smc.design_direct_smc`).
+
+    The paper gives no gains for it; the defaults give it the hybrid controller's two time
+    scales on the same model, surface and poles, a fair baseline by construction
+    (docs/controller.md §7, docs/errata.md "The direct sliding-mode baseline"). Every
+    attribute of :class:`ModelBasedConfig` too.
+
+    Attributes
+    ----------
+    c : float
+        Rate of s on σ = ṡ + c s = 0 [1/s] (default 300.0, the hybrid's ``sliding_rate``).
+    sigma_rate : float
+        Rate of σ in its boundary layer, K |λᵀĝ| β̂ τ3 / φ at the target [1/s] (default 700.0,
+        the hybrid's ``z_rate``); sets φ.
+    spool_gain : float
+        Switching amplitude K of the spool [m] (default 1.0e-5, 10 µm, as docs/controller.md
+        §7 states; no reason for the value is given there).
+    spool_limit : float
+        Spool travel the law is limited to, ± [m] (default 1.0e-3, as the hybrid's).
+    equivalent_control : bool
+        Equivalent control x_eq plus the switching term (True, default); False: the bare
+        switching law x_v = −K sat(σ/φ) sign(λᵀĝ), Fig. 7 taken literally.
+    """
 
     controller: ClassVar[str] = "sliding-mode"
 
@@ -135,7 +271,19 @@ class DirectSMCConfig(ModelBasedConfig):
 
 @dataclass(frozen=True)
 class OpenLoopConfig(ControllerConfig):
-    """The open-loop valve step (Fig. 4)."""
+    """The open-loop valve step (Fig. 4).
+
+    Attributes
+    ----------
+    spool : float or None
+        The valve opening [m], its sign set by the move's direction (default None:
+        :func:`~.open_loop.default_step_spool` at reset and at each new target, against the
+        load the cylinder holds then). Must be finite (ValueError).
+    travel_time : float
+        The trip [s] the default spool aims at, a steady-flow estimate: the real trip takes
+        longer (default 1.5; > 0, checked where the default spool is computed). Where 1.5 s
+        comes from is not stated in the code or the docs.
+    """
 
     controller: ClassVar[str] = "open-loop"
 
