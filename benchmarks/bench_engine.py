@@ -1,4 +1,4 @@
-"""Issue 10's engine targets, measured: prints ratios with their spread.
+"""The engine targets (issues 10 and 20), measured: prints ratios with their spread.
 
     python benchmarks/bench_engine.py [--repeats 5] [--skip-scaling]
 
@@ -7,7 +7,7 @@
    (``mujoco.mj_step(m, d, nstep)``), interleaved run by run (this VM's speed drifts).
 2. A 24-point grid, ``mjflex sweep --workers 2`` as a whole process, against 24 x 50 000 bare
    steps spread over 2 cores (timed just before and after each run), the target being
-   1.5 x that + 0.5 s.
+   1.3 x that + 0.5 s (issue 20; issue 10's was 1.5 x).
 3. How cost grows: links 5/10/20/40 at their stable steps; duration 5/50/500 s (wall time per
    simulated second, and the peak memory the run allocated, against what it records).
 
@@ -85,6 +85,9 @@ def bare_grid_on_cores(cores: int = 2) -> float:
     return time.perf_counter() - start
 
 
+SWEEP_FACTOR = 1.3  # issue 20: the sweep within 1.3 x bare stepping over 2 cores + 0.5 s
+
+
 def sweep_target(repeats: int) -> None:
     print("## 2. 24-point sweep, --workers 2, whole process, against 24 x 50 000 bare steps "
           "over 2 cores, timed just before and after each run (this VM's speed drifts): as "
@@ -107,10 +110,11 @@ def sweep_target(repeats: int) -> None:
             after = bare()
             ideal.append(0.5 * (before[0] + after[0]))
             threaded.append(0.5 * (before[1] + after[1]))
-        r_ideal = [w / (1.5 * b + 0.5) for w, b in zip(walls, ideal, strict=True)]
-        r_threads = [w / (1.5 * b + 0.5) for w, b in zip(walls, threaded, strict=True)]
+        k = SWEEP_FACTOR
+        r_ideal = [w / (k * b + 0.5) for w, b in zip(walls, ideal, strict=True)]
+        r_threads = [w / (k * b + 0.5) for w, b in zip(walls, threaded, strict=True)]
         print(f"engine {engine:8s}: {spread(walls)} s; bare ideal {spread(ideal)} s, on 2 "
-              f"threads {spread(threaded)} s; wall / (1.5 x bare + 0.5 s): ideal "
+              f"threads {spread(threaded)} s; wall / ({k:g} x bare + 0.5 s): ideal "
               f"{spread(r_ideal)}, threads {spread(r_threads)} (target <= 1)")
 
 

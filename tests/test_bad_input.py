@@ -163,7 +163,7 @@ def test_model_angles_beyond_the_cylinders_stroke_are_refused_with_the_range(cap
 
 
 def test_a_failed_min_move_time_side_run_is_null_with_a_note(monkeypatch):
-    from mjflex import simulate
+    from mjflex import move_time
     from mjflex.interface import SimulationError
 
     class Diverging:
@@ -183,12 +183,12 @@ def test_a_failed_min_move_time_side_run_is_null_with_a_note(monkeypatch):
                 raise SimulationError("simulation diverged at t=0.0030 s: theta=1e+30")
             return type("Obs", (), {"t": 0.001 * self.ticks, "theta": 0.5})()
 
-    monkeypatch.setattr(simulate, "make_plant", Diverging)
-    simulate._fully_open_move_time.cache_clear()
+    monkeypatch.setattr(move_time, "make_plant", Diverging)
+    move_time._fully_open_move_time.cache_clear()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        value = simulate.fully_open_move_time(Params(), "mujoco", 0.5, 1.0, 1.0)
-    simulate._fully_open_move_time.cache_clear()
+        value = move_time.fully_open_move_time(Params(), "mujoco", 0.5, 1.0, 1.0)
+    move_time._fully_open_move_time.cache_clear()
     assert value is None
     texts = [str(w.message) for w in caught]
     assert texts == ["min_move_time_s is null: the fully open valve's side run (28.65 -> 57.3 "
@@ -197,10 +197,10 @@ def test_a_failed_min_move_time_side_run_is_null_with_a_note(monkeypatch):
 
 
 def test_a_side_run_failure_reaches_the_runs_json_not_a_traceback(capsys, monkeypatch):
-    from mjflex import simulate
+    from mjflex import move_time
 
     note = "min_move_time_s is null: the fully open valve's side run failed: diverged"
-    monkeypatch.setattr(simulate, "_fully_open_move_time", lambda *args: (None, note))
+    monkeypatch.setattr(move_time, "_fully_open_move_time", lambda *args: (None, note))
     code, out, err = run(capsys, "simulate", "--preset", "realistic", *FAST, "--json", "-")
     rec = json.loads(out)
     assert code == 0 and rec["min_move_time_s"] is None, err
@@ -580,3 +580,55 @@ def test_a_refusal_takes_under_5_s_in_a_fresh_interpreter(argv):
     assert res.returncode == 2 and res.stderr.startswith("mjflex: error: "), res.stderr
     assert len(res.stderr.strip().splitlines()) == 1
     assert took < 5.0, f"{took:.1f} s"
+
+
+# --- a run spec that would be silently bent or ignored is refused (library and CLI) ----------
+
+
+def test_a_duration_off_the_control_ticks_is_refused_naming_the_two_nearest(capsys):
+    from mjflex.simulate import RunSpec
+
+    with pytest.raises(ValueError, match=r"whole number of control ticks \(0.001 s at "
+                                         r"control_rate 1000 Hz\), got 0.0105; 0.01 or 0.011"):
+        RunSpec(plant="analytic", duration=0.0105).validate()
+    RunSpec(plant="analytic", duration=0.3).validate()  # 0.3 x 1000 is 300.00000000000006
+    line = refused(capsys, "simulate", *FAST, "--duration", "0.0105")
+    assert "whole number of control ticks" in line, line
+
+
+@pytest.mark.parametrize("field, value", [("observer", True), ("identify", False),
+                                          ("poles", (-8.0, -5 + 5j, -5 - 5j))])
+def test_a_surface_controllers_setting_on_another_controller_is_refused(field, value):
+    from mjflex.errors import ParameterError
+    from mjflex.simulate import RunSpec
+
+    spec = RunSpec(controller="crane", plant="analytic", duration=0.1, **{field: value})
+    with pytest.raises(ParameterError, match=f"{field} apply to the sliding-surface controllers "
+                                             r"\(backstepping, sliding-mode\) only, not crane"):
+        spec.validate()
+
+
+def test_poles_as_an_option_is_refused_not_a_type_error():
+    from mjflex.errors import ParameterError
+    from mjflex.simulate import RunSpec, make_controller
+
+    with pytest.raises(ParameterError, match=r"poles are RunSpec.poles \(--poles\)"):
+        make_controller(RunSpec(options={"poles": (-5.0, -3 + 5j, -3 - 5j)}))
+
+
+def test_a_run_whose_metrics_fail_is_reported_in_its_place(monkeypatch):
+    # the lockstep batch (the analytic plant): one run's metrics raising leaves the others
+    from mjflex import simulate
+
+    specs = [simulate.RunSpec(controller="open-loop", plant="analytic", duration=d)
+             for d in (0.1, 0.2)]
+    metrics = simulate._metrics
+
+    def failing(spec, traj):
+        if spec.duration == 0.2:
+            raise ArithmeticError("metrics failed")
+        return metrics(spec, traj)
+
+    monkeypatch.setattr(simulate, "_metrics", failing)
+    out = simulate.run_batch(specs)
+    assert isinstance(out[0], simulate.RunResult) and out[1] == "ArithmeticError: metrics failed"

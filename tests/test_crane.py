@@ -77,3 +77,24 @@ def test_one_case_of_every_stress_class_meets_the_targets(preset):
     verdicts = [judge(c, r) for c, r in zip(cases, results, strict=True)]
     failed = [f"{v['class']}: {v['label']}: {v['why']}" for v in verdicts if not v["pass"]]
     assert not failed
+
+
+def test_judge_reports_the_move_time_it_judged_against_and_no_deviation_unsettled():
+    # the verdict's min_move_time_s is the reference the settling was judged against (a side
+    # run where the run reports none), and a segment that never settled has no deviation
+    from mjflex.move_time import fully_open_move_time
+    from mjflex.simulate import RunResult
+
+    case = suite("paper")[0]
+    segment = {"step_deg": 30.0, "settling_time_s": None, "max_deviation_deg": None,
+               "final_error_deg": -3.0, "band_deg": 0.6}
+    metrics = {"end_stop_time_s": 0.0, "status": "not_settled", "final_error_deg": -3.0,
+               "min_move_time_s": None, "segments": [segment],
+               "significant_spool_cmd_reversals_per_s": 0.0, "spool_cmd_reversals_per_s": 0.0}
+    verdict = judge(case, RunResult(case.spec, None, metrics))
+    spec = case.spec
+    assert verdict["min_move_time_s"] == fully_open_move_time(
+        spec.params, spec.plant, spec.theta0, spec.theta_final, spec.duration)
+    assert verdict["min_move_time_s"] is not None
+    assert verdict["max_deviation_deg"] is None and not verdict["pass"]
+    assert "segment 0 never settles" in verdict["why"]

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import math
 import os
 import re
 import secrets
@@ -45,7 +46,7 @@ from mjflex.errors import OutputError
 __all__ = ["STDOUT", "OutputError", "check_outputs", "check_writable", "open_output",
            "output_path", "write_text", "lock_folder", "remove_stale_temporaries",
            "is_temporary", "TEMP_MARK", "check_path_length", "shown_path", "NAME_MAX",
-           "PATH_MAX", "write_failure"]
+           "PATH_MAX", "write_failure", "jsonable"]
 
 STDOUT = "-"
 TEMP_MARK = ".mjflex-tmp-"  # in every temporary name (see remove_stale_temporaries)
@@ -428,3 +429,25 @@ def lock_folder(folder: str | Path, what: str = "--out") -> Iterator[Path]:
         with contextlib.suppress(OSError):
             path.unlink()
         os.close(fd)
+
+
+def jsonable(obj: Any) -> Any:
+    """``obj`` with non-finite floats replaced by None (JSON null): no NaN in an output file.
+
+    Parameters
+    ----------
+    obj : object
+        A float, or dicts, lists and tuples of them (nested); anything else is kept.
+
+    Returns
+    -------
+    object
+        The same structure (tuples become lists) with every NaN and ±inf float None.
+    """
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    return obj

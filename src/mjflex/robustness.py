@@ -60,7 +60,8 @@ from mjflex.registry import controller_entry
 from mjflex.simulate import RunResult, RunSpec
 from mjflex.timeline import Move, PayloadChange, Timeline, TipForce
 
-__all__ = ["Case", "LIMITS", "CLASSES", "suite", "judge", "run_suite", "summarize", "table"]
+__all__ = ["Case", "LIMITS", "CLASSES", "suite", "judge", "run_suite", "summarize", "table",
+           "with_controller"]
 
 LIMITS = {
     "final_error_deg": 0.1,
@@ -257,10 +258,12 @@ def judge(case: Case, result: RunResult | str) -> dict[str, Any]:
         settling [s], None if no segment with a step settled), ``settle_ratio`` (the worst
         settling over its limit, inf if a segment never settles), ``final_error_deg`` [deg],
         ``max_deviation_deg`` (the largest deviation after first settling over the segments
-        [deg]; a segment that never first settled counts 0),
+        that settled [deg]; None if none did),
         ``recovery_s`` (the longest time back into the band after an event [s], inf if never),
         ``significant_reversals_per_s`` and ``spool_cmd_reversals_per_s`` [1/s],
-        ``min_move_time_s`` [s] (the run's, None where it does not report one) and ``status``.
+        ``min_move_time_s`` [s] (the fully open valve's time the first moving segment was
+        judged against: the run's, or a side run's where the run reports none; None for a
+        run of holds only) and ``status``.
 
     Examples
     --------
@@ -289,21 +292,24 @@ def judge(case: Case, result: RunResult | str) -> dict[str, Any]:
     if abs(m["final_error_deg"]) > LIMITS["final_error_deg"]:
         why.append(f"final error {m['final_error_deg']:+.3f} deg")
     mmt = m.get("min_move_time_s")
+    judged_mmt = None  # the first moving segment's reference, as judged
     worst_ratio = 0.0
     settle_worst = None
     for i, seg in enumerate(m["segments"]):
         if seg["step_deg"] == 0.0:
             continue  # a hold: judged by its recovery after the events
-        start = spec.moves().moves[i].theta
+        target = spec.moves().moves[i].theta
         prev = spec.theta0 if i == 0 else spec.moves().moves[i - 1].theta
         seg_mmt = mmt if i == 0 else None
         if seg_mmt is None:
-            from mjflex.simulate import fully_open_move_time
+            from mjflex.move_time import fully_open_move_time
 
-            seg_mmt = fully_open_move_time(spec.params, spec.plant, prev, start, spec.duration)
+            seg_mmt = fully_open_move_time(spec.params, spec.plant, prev, target, spec.duration)
         if seg_mmt is None:
             why.append(f"segment {i}: no fully open reference (fully_open_move_time)")
             continue
+        if judged_mmt is None:
+            judged_mmt = seg_mmt
         limit = LIMITS["settle_factor"] * seg_mmt + LIMITS["settle_offset_s"]
         if spec.preset == "paper":
             limit = max(limit, LIMITS["paper_settle_floor_s"])
@@ -325,14 +331,17 @@ def judge(case: Case, result: RunResult | str) -> dict[str, Any]:
     sig = m["significant_spool_cmd_reversals_per_s"]
     if noisy and sig > LIMITS["significant_reversals_per_s"]:
         why.append(f"{sig:.1f} significant spool command reversals/s")
-    deviation = max((s["max_deviation_deg"] or 0.0) for s in m["segments"])
+    # after first settling; a segment that never settled has none (its failure is in ``why``)
+    deviations = [s["max_deviation_deg"] for s in m["segments"]
+                  if s["max_deviation_deg"] is not None]
+    deviation = max(deviations) if deviations else None
     return {"class": case.cls, "label": case.label, "pass": not why, "why": "; ".join(why),
             "settling_time_s": settle_worst, "settle_ratio": worst_ratio,
             "final_error_deg": m["final_error_deg"], "max_deviation_deg": deviation,
             "recovery_s": math.inf if recovery is None else recovery,
             "significant_reversals_per_s": sig,
             "spool_cmd_reversals_per_s": m["spool_cmd_reversals_per_s"],
-            "min_move_time_s": mmt, "status": m["status"]}
+            "min_move_time_s": judged_mmt, "status": m["status"]}
 
 
 def run_suite(cases: list[Case], workers: int = 1,

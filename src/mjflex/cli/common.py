@@ -198,9 +198,7 @@ def write_json(dest: str | None, obj: Any) -> None:
     """Write ``obj`` as JSON to ``dest`` (``-`` is stdout) through :mod:`mjflex.outputs`."""
     if dest is None:
         return
-    from mjflex.simulate import jsonable
-
-    write_text(dest, json.dumps(jsonable(obj), indent=2, allow_nan=False) + "\n")
+    write_text(dest, json.dumps(outputs.jsonable(obj), indent=2, allow_nan=False) + "\n")
 
 
 def write_text(dest: str, text: str) -> None:
@@ -244,7 +242,7 @@ def check_run_size(params: Params, duration: float, option: str, runs: int = 1) 
     runs : int
         How many such runs the command records at once.
     """
-    from mjflex.simulate import check_size
+    from mjflex.run_limits import check_size
 
     try:
         check_size(params, duration, runs=runs, option=option)

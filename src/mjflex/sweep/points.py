@@ -307,7 +307,7 @@ class PartialLog:
 
     @staticmethod
     def _line(key: str, rec: dict[str, Any]) -> str:
-        from mjflex.simulate import jsonable
+        from mjflex.outputs import jsonable
 
         return json.dumps({"key": key, "record": jsonable(rec)}, allow_nan=False) + "\n"
 
