@@ -30,7 +30,7 @@ from mjflex.controllers.surface import CASE_A, check_poles
 from mjflex.table1 import NOMINAL_BETA, NOMINAL_PAYLOAD
 
 __all__ = ["ControllerConfig", "ObserverConfig", "ModelBasedConfig", "HybridConfig",
-           "DirectSMCConfig", "OpenLoopConfig", "configure"]
+           "DirectSMCConfig", "OpenLoopConfig", "CraneConfig", "configure"]
 
 C = TypeVar("C", bound="ControllerConfig")
 
@@ -281,8 +281,9 @@ class OpenLoopConfig(ControllerConfig):
         load the cylinder holds then). Must be finite (ValueError).
     travel_time : float
         The trip [s] the default spool aims at, a steady-flow estimate: the real trip takes
-        longer (default 1.5; > 0, checked where the default spool is computed). Where 1.5 s
-        comes from is not stated in the code or the docs.
+        longer (default 1.5; > 0, checked where the default spool is computed). The paper
+        gives no spool for Fig. 4's step; 1.5 s is this project's choice of a move that is
+        neither a jerk nor a crawl.
     """
 
     controller: ClassVar[str] = "open-loop"
@@ -293,6 +294,73 @@ class OpenLoopConfig(ControllerConfig):
     def __post_init__(self) -> None:
         if self.spool is not None and not math.isfinite(self.spool):
             raise ValueError(f"spool must be finite, got {self.spool}")
+
+
+@dataclass(frozen=True)
+class CraneConfig(ControllerConfig):
+    """Gains and options of the crane controller (:class:`~.crane.CraneController`), SI units.
+
+    The defaults are the design docs/controller.md §10 describes; its ablation table measures
+    what each part buys on the stress suite (``python benchmarks/crane_ablation.py``).
+
+    Attributes
+    ----------
+    lam : float
+        Position error -> velocity [1/s], the surface's slope (default 6).
+    lam_i : float
+        Integral of the position error [1/s²] (default 4; 0: none).
+    speed_margin : float
+        Share [-] of the fully open valve's speed at each angle the move plan may use
+        (default 0.85).
+    ramp_periods : int
+        Acceleration ramps last this many first-mode periods (default 2; 0: ``min_ramp``).
+    load_factor : float
+        The planned acceleration's moment at most this many times the static weight moment
+        [-] (default 3).
+    min_ramp : float
+        Shortest ramp [s] (default 0.15; light payloads have short periods).
+    command_filter_hz : float
+        First-order filter on the spool command [Hz] (default 20; 0: none).
+    pressure_filter_hz : float
+        First-order filter on the measured pressures [Hz] (default 50).
+    theta_filter_hz : float
+        Bandwidth of the α-β filter on θ [Hz] (default 15).
+    deadband_ramp : float
+        Share [-] of the valve's overlap below which the command ramps linearly up to the
+        overlap jump (default 0.2).
+    deadband_compensation : bool
+        Jump the spool's overlap (default True; False: command as is).
+    damping : float
+        Active damping [-]: B = damping · √(k_h m_eff) (default 1; 0: no dashpot).
+    inertia_feedforward : bool
+        The dashpot ignores the planned acceleration's force (default True).
+    load_filter_hz : float
+        The load force's slow part [Hz], which the dashpot ignores (default 0.5).
+    tip_gain : float
+        Root rate per tip deflection's fast part / boom length [1/s] (default 0: off).
+    ei_scale : float
+        The EI the controller believes, × the run's [-] (default 1; the stress suite's ``ei``
+        class sets it).
+    """
+
+    controller: ClassVar[str] = "crane"
+
+    lam: float = 6.0  # 1/s: position error -> velocity (the surface's slope)
+    lam_i: float = 4.0  # 1/s²: integral of the position error
+    speed_margin: float = 0.85  # share of the fully open valve's speed the plan may use
+    ramp_periods: int = 2  # acceleration ramps last this many first-mode periods
+    load_factor: float = 3.0  # the planned acceleration's moment, x the static weight moment
+    min_ramp: float = 0.15  # s: shortest ramp (light payloads have short periods)
+    command_filter_hz: float = 20.0  # Hz: first-order filter on the spool command (0: none)
+    pressure_filter_hz: float = 50.0  # Hz: first-order filter on the measured pressures
+    theta_filter_hz: float = 15.0  # Hz: bandwidth of the α-β filter on θ
+    deadband_ramp: float = 0.2  # of the overlap: |x| below it ramps linearly to the jump
+    deadband_compensation: bool = True  # jump the spool's overlap (False: command as is)
+    damping: float = 1.0  # active damping: B = damping · √(k_h m_eff) (0: no dashpot)
+    inertia_feedforward: bool = True  # the dashpot ignores the planned acceleration's force
+    load_filter_hz: float = 0.5  # Hz: the load force's slow part (what the dashpot ignores)
+    tip_gain: float = 0.0  # 1/s: root rate per tip deflection's fast part / l (boom mode)
+    ei_scale: float = 1.0  # the EI the controller believes, x the run's (a stress-suite knob)
 
 
 def configure(config_type: type[C], config: C | None, options: dict[str, Any]) -> C:

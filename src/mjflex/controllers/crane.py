@@ -49,7 +49,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 
@@ -57,7 +57,7 @@ from mjflex._jit import jit
 from mjflex._records import pack
 from mjflex.beam import exact_frequency
 from mjflex.controllers.base import LAW_CRANE, LawPack, Setup
-from mjflex.controllers.config import ControllerConfig, configure
+from mjflex.controllers.config import CraneConfig, configure
 from mjflex.hydraulics.geometry import CylinderGeometry, cylinder_length_derivatives
 from mjflex.hydraulics.relief import counterbalance_factor
 from mjflex.hydraulics.sizing import luff_velocity
@@ -66,30 +66,6 @@ from mjflex.params import Params
 
 __all__ = ["CraneConfig", "CraneController", "MovePlan", "plan_move", "spool_for_velocity",
            "CRANE_DTYPE", "CRANE_STATE", "CRANE_DIAGNOSTICS", "crane_filter", "crane_law"]
-
-
-@dataclass(frozen=True)
-class CraneConfig(ControllerConfig):
-    """Gains and options of :class:`CraneController` (SI units)."""
-
-    controller: ClassVar[str] = "crane"
-
-    lam: float = 6.0  # 1/s: position error -> velocity (the surface's slope)
-    lam_i: float = 4.0  # 1/s²: integral of the position error
-    speed_margin: float = 0.85  # share of the fully open valve's speed the plan may use
-    ramp_periods: int = 2  # acceleration ramps last this many first-mode periods
-    load_factor: float = 3.0  # the planned acceleration's moment, x the static weight moment
-    min_ramp: float = 0.15  # s: shortest ramp (light payloads have short periods)
-    command_filter_hz: float = 20.0  # Hz: first-order filter on the spool command (0: none)
-    pressure_filter_hz: float = 50.0  # Hz: first-order filter on the measured pressures
-    theta_filter_hz: float = 15.0  # Hz: bandwidth of the α-β filter on θ
-    deadband_ramp: float = 0.2  # of the overlap: |x| below it ramps linearly to the jump
-    deadband_compensation: bool = True  # jump the spool's overlap (False: command as is)
-    damping: float = 1.0  # active damping: B = damping · √(k_h m_eff) (0: no dashpot)
-    inertia_feedforward: bool = True  # the dashpot ignores the planned acceleration's force
-    load_filter_hz: float = 0.5  # Hz: the load force's slow part (what the dashpot ignores)
-    tip_gain: float = 0.0  # 1/s: root rate per tip deflection's fast part / l (boom mode)
-    ei_scale: float = 1.0  # the EI the controller believes, x the run's (a stress-suite knob)
 
 
 @dataclass(frozen=True)
