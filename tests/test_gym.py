@@ -396,7 +396,7 @@ def test_baseline_policy_acts_on_observations_only():
     action = policy(obs, info)
     assert action.shape == (1,) and -1.0 <= action[0] <= 1.0
     with pytest.raises(ValueError, match="controller must be one of"):
-        baseline_policy("pid")
+        baseline_policy("lqr")
 
 
 def test_record_episode(tmp_path):

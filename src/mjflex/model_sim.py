@@ -23,6 +23,7 @@ from typing import Any
 
 import mujoco
 
+from mjflex.belief import default_belief
 from mjflex.controllers.base import Setup
 from mjflex.controllers.open_loop import OpenLoopStep
 from mjflex.interface import Observation
@@ -115,6 +116,8 @@ class ModelOpenLoop(OpenLoopStep):
     def __init__(self, plant: MujocoPlant, spool: float | None = None,
                  travel_time: float = 1.5) -> None:
         super().__init__(spool, travel_time=travel_time)
+        # the controller's own copy of the model (the drawings: kinematics, areas, valve),
+        # at rest; never the plant it commands (DESIGN, "Belief and truth")
         self.plant = plant
 
     def reset(self, setup: Setup) -> None:
@@ -149,8 +152,12 @@ def run_model(source: str | Path, params: Params | None = None, *, theta0: float
     start = plant.data.qpos[plant.model.jnt_qposadr[plant.root_joint]]
     theta0 = float(start) if theta0 is None else theta0
     plant.check_pose(theta_final, "target angle")
-    controller = ModelOpenLoop(plant, spool)
-    task = RolloutTask(plant, controller, theta0, theta_final, duration)
+    # the controller's own model from the same file (its drawings), reset at the start
+    belief = default_belief(plant.params, preset).params
+    drawings = MujocoPlant(belief, False, model=source)
+    drawings.reset(theta0)
+    controller = ModelOpenLoop(drawings, spool)
+    task = RolloutTask(plant, controller, theta0, theta_final, duration, belief=belief)
     traj = rollout_many([task])[0]
     traj.meta["model"] = plant.source
     traj.meta["cylinders"] = [

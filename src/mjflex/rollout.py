@@ -27,6 +27,7 @@ from typing import Any
 from mjflex._interrupt import check as check_interrupt
 from mjflex.controllers.base import Controller, Setup
 from mjflex.interface import Observation, Plant, SimulationError, StrokeError
+from mjflex.params import Params
 from mjflex.plants.sensors import SensorModel
 from mjflex.recorder import READINGS, SIGNALS, Recorder, Trajectory
 from mjflex.timeline import PayloadChange, Timeline, TipForce, single_move
@@ -44,7 +45,12 @@ class RunCancelled(BaseException):
 class RolloutTask:
     """One closed loop to run: ``controller`` on ``plant`` from rest at ``theta0`` [rad] for
     ``duration`` [s], toward ``theta_final`` [rad] or through ``timeline``'s moves (the
-    controller is told each move at its tick) and events (the controller is not told)."""
+    controller is told each move at its tick) and events (the controller is not told).
+
+    ``belief`` is what the controller designs from (:mod:`mjflex.belief`; a
+    :class:`~mjflex.simulate.RunSpec` passes its preset's): the controller gets it and its
+    sensors' readings, never the plant. None tells it the plant's own parameters, an oracle
+    for studies of a law itself (every CLI run passes a belief)."""
 
     plant: Plant
     controller: Controller
@@ -52,6 +58,7 @@ class RolloutTask:
     theta_final: float
     duration: float
     timeline: Timeline | None = None
+    belief: Params | None = None
 
     def __post_init__(self) -> None:
         if self.timeline is None:
@@ -119,9 +126,10 @@ class _Run:
         # holding still for the identification window before t = 0 would read.
         n_rest = int(round(params.sim.identify_window * rate)) if self.sensors.active else 1
         at_rest = tuple(self.sensors(self.obs) for _ in range(max(n_rest, 1)))
-        controller.reset(Setup(params=params, theta0=task.theta0, theta_final=task.theta_final,
-                               initial=self.sensors(self.obs), hold_spool=plant.hold_spool,
-                               plant=plant.name, at_rest=at_rest))
+        belief = task.belief if task.belief is not None else params
+        controller.reset(Setup(params=belief, theta0=task.theta0, theta_final=task.theta_final,
+                               initial=self.sensors(self.obs), plant=plant.name,
+                               at_rest=at_rest))
         task.timeline.check(duration, rate)
         self.schedule = Schedule.of(task.timeline, rate, n_ticks)
         self.n_ticks = n_ticks
@@ -346,7 +354,7 @@ def rollout_many(tasks: Sequence[RolloutTask], *, raise_on_failure: bool = False
 def rollout(plant: Plant, controller: Controller, *, theta0: float, theta_final: float,
             duration: float, raise_on_failure: bool = False, frame_rate: float = 50.0,
             on_tick: Callable[[Observation, float, dict[str, float]], None] | None = None,
-            timeline: Timeline | None = None) -> Trajectory:
+            timeline: Timeline | None = None, belief: Params | None = None) -> Trajectory:
     """Run ``controller`` on ``plant`` from rest at ``theta0`` for ``duration`` seconds
     (:func:`rollout_many` of one task).
 
@@ -369,6 +377,9 @@ def rollout(plant: Plant, controller: Controller, *, theta0: float, theta_final:
         ``on_tick(obs, spool, diagnostics)`` every tick (the run then takes the Python tick).
     timeline : Timeline, optional
         Moves and events (:mod:`mjflex.timeline`); one move to ``theta_final`` by default.
+    belief : Params, optional
+        What the controller designs from (:mod:`mjflex.belief`); None: the plant's own
+        parameters (an oracle, :class:`RolloutTask`).
 
     Returns
     -------
@@ -387,6 +398,6 @@ def rollout(plant: Plant, controller: Controller, *, theta0: float, theta_final:
     >>> traj.t.size, traj.failure                  # 500 ticks and the last state
     (501, None)
     """
-    task = RolloutTask(plant, controller, theta0, theta_final, duration, timeline)
+    task = RolloutTask(plant, controller, theta0, theta_final, duration, timeline, belief)
     return rollout_many([task], raise_on_failure=raise_on_failure, frame_rate=frame_rate,
                         on_tick=on_tick)[0]

@@ -42,8 +42,11 @@ def record(result: RunResult) -> dict[str, Any]:
         [s], ``theta_deg`` [deg]), ``events`` (``at_s`` [s] with ``payload_kg`` [kg], or
         ``tip_force_n`` [N] (x, z) and ``duration_s`` [s]), ``compiled`` (bool),
         ``theta0_deg`` and ``theta_final_deg`` [deg], ``duration_s`` [s], then the
-        controller's gains (its ``gains()``). Non-finite floats are left as they are
-        (:func:`jsonable` replaces them).
+        controller's gains (its ``gains()``); then ``belief``, every value the controller
+        was told (by ``--set`` name, SI), and ``belief_source``, where each came from
+        (:mod:`mjflex.belief`: ``preset``, ``known``, ``file``, ``scenario`` or
+        ``--belief``). Non-finite floats are left as they are (:func:`jsonable` replaces
+        them).
     """
     traj = result.trajectory
     timeline = result.spec.moves()
@@ -56,7 +59,9 @@ def record(result: RunResult) -> dict[str, Any]:
               "theta0_deg": math.degrees(traj.theta0),
               "theta_final_deg": math.degrees(traj.theta_final), "duration_s": traj.duration,
               **traj.gains}
-    return {**result.metrics, "params": params}
+    belief = result.spec.controller_belief()
+    return {**result.metrics, "params": params, "belief": belief.values(),
+            "belief_source": dict(belief.source)}
 
 
 def _event_record(event: Any) -> dict[str, Any]:

@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from mjflex.belief import Belief, believe, default_belief
 from mjflex.controllers import CASE_A
 from mjflex.controllers.base import Controller
 from mjflex.controllers.surface import check_poles
@@ -88,8 +89,16 @@ class RunSpec:
         Moves and events (:mod:`mjflex.timeline`); None (default): one move to
         ``theta_final`` at 0 s.
     preset : str
-        The preset ``params`` were built on (default ``"paper"``): reported in the record and
-        read by :func:`wants_min_move_time`, never applied to ``params`` here.
+        The preset ``params`` were built on (default ``"paper"``): reported in the record,
+        read by :func:`wants_min_move_time` and the source of the controller's belief about
+        every uncertain parameter (:func:`mjflex.belief.default_belief`); never applied to
+        ``params`` here.
+    belief : dict
+        What the controller is told beyond its default belief, by ``--set`` name (SI): the
+        plant keeps ``params`` (the truth). Default: nothing (:meth:`controller_belief`).
+    belief_source : dict
+        Where each ``belief`` value came from (``file``, ``scenario`` or ``--belief``, the
+        default for a name not given).
 
     Examples
     --------
@@ -117,6 +126,8 @@ class RunSpec:
     options: dict[str, Any] = field(default_factory=dict)
     timeline: Timeline | None = None  # moves and events; None: one move to theta_final
     preset: str = "paper"  # the preset ``params`` were built on (reported, not applied here)
+    belief: dict[str, Any] = field(default_factory=dict)  # told the controller beyond default
+    belief_source: dict[str, str] = field(default_factory=dict)  # name -> file/scenario/...
 
     def moves(self) -> Timeline:
         """The run's timeline (one move to ``theta_final`` unless ``timeline`` is given).
@@ -127,6 +138,24 @@ class RunSpec:
             ``timeline``, or :func:`~mjflex.timeline.single_move` to ``theta_final`` [rad].
         """
         return self.timeline if self.timeline is not None else single_move(self.theta_final)
+
+    def controller_belief(self) -> Belief:
+        """What the controller is told (DESIGN, "Belief and truth"): the truth of every known
+        parameter, ``preset``'s value of every uncertain one, then ``belief``.
+
+        Returns
+        -------
+        Belief
+            Its ``params`` (what the controller designs from) and ``source`` (per name).
+
+        Raises
+        ------
+        ParameterError
+            A ``belief`` value or combination the parameter checks refuse, or an unknown
+            ``preset``.
+        """
+        return believe(default_belief(self.params, self.preset), self.belief,
+                       self.belief_source)
 
     def estimation(self) -> tuple[bool, bool]:
         """(observer, identify) with the plant-dependent defaults resolved (on where the
@@ -158,7 +187,8 @@ class RunSpec:
         that is not finite or lies outside the cylinder's stroke or within 0.5 deg of an end
         stop (on the paper preset: 15.5 to 89.5 deg allowed); a move or event at or after
         ``duration`` or off a control tick, a tip force lasting not a whole number of ticks
-        (:class:`~mjflex.timeline.ScenarioError`). Every one is a ValueError.
+        (:class:`~mjflex.timeline.ScenarioError`); a belief the parameter checks refuse
+        (:meth:`controller_belief`). Every one is a ValueError.
 
         Not checked here: the sizes :func:`check_size` caps (the CLI calls it) and the names in
         ``options`` (refused when :func:`make_controller` builds the controller).
@@ -207,6 +237,7 @@ class RunSpec:
                 raise ValueError(f"{name} must be finite, got {value}")
             check_in_stroke(geom, value, name)
         timeline.check(self.duration, self.params.sim.control_rate)
+        self.controller_belief()
 
 
 @dataclass
@@ -269,7 +300,8 @@ def make_controller(spec: RunSpec) -> Controller:
 def _task(spec: RunSpec) -> RolloutTask:
     spec.validate()
     return RolloutTask(make_plant(spec.plant, spec.params, spec.compiled), make_controller(spec),
-                       spec.theta0, spec.theta_final, spec.duration, spec.moves())
+                       spec.theta0, spec.theta_final, spec.duration, spec.moves(),
+                       belief=spec.controller_belief().params)
 
 
 def _metrics(spec: RunSpec, traj: Trajectory) -> dict[str, Any]:

@@ -8,8 +8,10 @@ and radians. :func:`load_scenario` reads the TOML form of ``mjflex simulate --sc
     preset = "realistic"        # optional
     duration = 12.0             # s
     theta0 = 30.0               # deg
-    [set]                       # optional parameter overrides, as --set
+    [set]                       # optional parameter overrides, as --set (the plant)
     payload = 0.0
+    [belief]                    # optional: what the controller is told, as --belief
+    beta_e = 1.2e9
     [[moves]]                   # target segments, in time order
     at = 0.0
     theta = 60.0                # deg
@@ -157,9 +159,10 @@ class Scenario:
     duration: float | None = None
     theta0: float | None = None  # rad
     overrides: dict[str, Any] = field(default_factory=dict)
+    belief: dict[str, Any] = field(default_factory=dict)  # the [belief] table, as --belief
 
 
-_TOP = ("preset", "duration", "theta0", "set", "moves", "events")
+_TOP = ("preset", "duration", "theta0", "set", "belief", "moves", "events")
 _MOVE = ("at", "theta")
 _EVENT = ("at", "payload", "tip_force", "duration")
 
@@ -254,6 +257,7 @@ def parse_scenario(data: dict[str, Any]) -> Scenario:
                         _number(f"{where}.duration", item["duration"], low=0.0, strict=True))
             events.append(TipForce(at, fx, fz, duration))
     overrides = _table("set", data.get("set", {}), tuple(data.get("set", {})))
+    belief = _table("belief", data.get("belief", {}), tuple(data.get("belief", {})))
     preset = data.get("preset")
     if preset is not None:
         from mjflex.presets import PRESETS
@@ -271,7 +275,7 @@ def parse_scenario(data: dict[str, Any]) -> Scenario:
     if theta0 is not None:
         theta0 = math.radians(_number("theta0", theta0))
     return Scenario(Timeline(tuple(moves), tuple(events)), preset, duration, theta0,
-                    dict(overrides))
+                    dict(overrides), dict(belief))
 
 
 def load_scenario(path: str | Path) -> Scenario:

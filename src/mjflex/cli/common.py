@@ -24,7 +24,7 @@ from mjflex.registry import CONTROLLERS, controllers_where, default_controller
 __all__ = ["UsageError", "Interrupted", "Warnings", "WARNINGS", "preset_name",
            "params_from_args", "load_scenario", "scenario_params", "write_json", "write_text",
            "check_outputs", "check_run_size", "check_spool", "check_design", "admissible_poles",
-           "set_default_controller", "spec_from_args", "or_list"]
+           "set_default_controller", "spec_from_args", "or_list", "belief_from_args"]
 
 
 class UsageError(ParameterError):
@@ -192,6 +192,62 @@ def scenario_params(args: argparse.Namespace, scenario: Any) -> Params:
         return base.replace(**parse_assignments(items))
     except ParamError as exc:
         raise UsageError(f"scenario [set]: {exc}") from None
+
+
+def belief_from_args(args: argparse.Namespace, scenario: Any
+                     ) -> tuple[dict[str, Any], dict[str, str]]:
+    """What the controller is told beyond its default belief, and from where: ``--belief-file``,
+    then the scenario's ``[belief]``, then ``--belief`` (later ones win; DESIGN, "Belief and
+    truth").
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (``belief``: NAME=VALUE items, ``belief_file``: a path or None;
+        either may be absent).
+    scenario : mjflex.timeline.Scenario or None
+        The command's scenario file.
+
+    Returns
+    -------
+    tuple of dict
+        ``(values, sources)``: name -> value (SI) and name -> ``file``, ``scenario`` or
+        ``--belief``; a bad item, file or value raises :class:`UsageError` naming it.
+    """
+    from mjflex.belief import read_belief_file
+
+    values: dict[str, Any] = {}
+    sources: dict[str, str] = {}
+    try:
+        if getattr(args, "belief_file", None) is not None:
+            told = read_belief_file(args.belief_file)
+            values.update(told)
+            sources.update(dict.fromkeys(told, "file"))
+        if scenario is not None and scenario.belief:
+            items = []
+            for name, value in scenario.belief.items():
+                if not isinstance(value, (bool, int, float, str)):
+                    raise UsageError(f"scenario [belief]: {shown(name)[1:-1]} must be a number, "
+                                     f"a string or a boolean, got {shown(value)}")
+                items.append(f"{name}={str(value).lower() if isinstance(value, bool) else value}")
+            try:
+                told = parse_assignments(items)
+            except ParamError as exc:
+                raise UsageError(f"scenario [belief]: {exc}") from None
+            values.update(told)
+            sources.update(dict.fromkeys(told, "scenario"))
+        items = getattr(args, "belief", None) or []
+        try:
+            told = parse_assignments(items)
+        except ParamError as exc:
+            raise UsageError(str(exc).replace("--set", "--belief")) from None
+        values.update(told)
+        sources.update(dict.fromkeys(told, "--belief"))
+    except UsageError:
+        raise
+    except ParameterError as exc:  # the file: unreadable, not JSON, a bad entry
+        raise UsageError(str(exc)) from None
+    return values, sources
 
 
 def write_json(dest: str | None, obj: Any) -> None:
@@ -413,9 +469,11 @@ def spec_from_args(args: argparse.Namespace, params: Params, scenario: Any) -> A
     duration = args.duration if args.duration is not None else duration
     if duration > 0:
         check_run_size(params, duration, duration_option)
+    belief, belief_source = belief_from_args(args, scenario)
     spec = RunSpec(params=params, controller=args.controller, plant=args.plant,
                    theta0=theta0, theta_final=theta_final, duration=duration, options=options,
-                   timeline=timeline, preset=preset_name(args, scenario), **extra)
+                   timeline=timeline, preset=preset_name(args, scenario), belief=belief,
+                   belief_source=belief_source, **extra)
     try:
         spec.validate()
     except ValueError as exc:

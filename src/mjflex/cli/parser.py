@@ -218,6 +218,14 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
                    help="payload identification + EI calibration at rest (default as --observer)")
     p.add_argument("--spool", type=finite_float, default=None, metavar="M",
                    help="open-loop spool opening, m (default: reach the target in about 1.5 s)")
+    p.add_argument("--belief", dest="belief", metavar="NAME=VALUE", action="append",
+                   default=[],
+                   help="tell the controller a parameter's value (repeatable; --set sets the "
+                        "plant): by default it is told the truth of known parameters and the "
+                        "preset's value of uncertain ones (`mjflex params` says which)")
+    p.add_argument("--belief-file", metavar="FILE.json", default=None,
+                   help="tell the controller the 'belief' of a JSON file (another run's "
+                        "--json output); the scenario's [belief] and --belief win over it")
 
 
 COMMAND_ORDER = ("simulate", "modes", "model", "reproduce", "sweep", "bench", "params",

@@ -142,13 +142,19 @@ def _print_summary(rec: dict[str, Any]) -> None:
 
     timed = wants_min_move_time(p["controller"], p["preset"])
     for key, value in rec.items():
-        if key in ("params", "failure", "segments", "status", "warnings"):
+        if key in ("params", "failure", "segments", "status", "warnings", "belief",
+                   "belief_source"):
             continue
         if value is None:  # not reached; a move time not asked for is not "never"
             text = "never" if key != "min_move_time_s" or timed else "not computed"
         else:
             text = f"{value:.6g}" if isinstance(value, float) else str(value)
         print(f"  {key:<24s} {text}")
+    told = [f"{name}={rec['belief'][name]} ({source})"
+            for name, source in rec.get("belief_source", {}).items()
+            if source not in ("preset", "known")]
+    if told:  # beyond the default belief (the truth of known names, the preset's of the rest)
+        print(f"  {'belief':<24s} {', '.join(told)}")
     for text in rec.get("warnings") or ():
         print(f"  {'warning':<24s} {text}")
 

@@ -2,7 +2,7 @@
 
 A controller is designed from parameters by a pure function, then holds only its memory:
 
-    ctrl.reset(setup)          # once per run, with the plant's initial condition
+    ctrl.reset(setup)          # once per run: its belief and its sensors at rest
     spool = ctrl(obs)          # every control tick, from the plant's Observation
     ctrl.set_target(theta)     # a new move mid-run (the controller plans it)
     ctrl.diagnostics           # latest internal signals (T_v, s, z, ...) for logging
@@ -58,18 +58,19 @@ class LawPack(NamedTuple):
 
 @dataclass(frozen=True)
 class Setup:
-    """What a controller learns at reset: the run's task and the plant at rest.
+    """What a controller learns at reset: its belief, the run's task and its sensors at rest.
 
-    ``initial`` is the sensor reading at t = 0; ``at_rest`` holds the readings over the
-    ``identify_window`` before it, while the crane stands still holding its load (with noise
-    off they are all equal to ``initial``).
+    ``params`` is the controller's belief (:mod:`mjflex.belief`: datasheet and nominal values,
+    never the plant's truth); ``initial`` is the sensor reading at t = 0; ``at_rest`` holds the
+    readings over the ``identify_window`` before it, while the crane stands still holding its
+    load (with noise off they are all equal to ``initial``); ``plant`` is the plant's name.
+    Nothing here reaches the plant object.
     """
 
     params: Params
     theta0: float
     theta_final: float
     initial: Observation
-    hold_spool: float
     plant: str
     at_rest: tuple[Observation, ...] = ()
 

@@ -368,7 +368,9 @@ class CraneController:
             "l0": g.l0, "l1": g.l1, "geometry_alpha": g.alpha, "length": p.boom.length})
         st = self.state = np.zeros(len(CRANE_STATE))
         st[_THETA], st[_P1], st[_P2] = theta, p1, p2
-        st[_COMMAND] = setup.hold_spool
+        # the command starts where the law holds the boom at rest (the leakage null of the
+        # belief's valve): the plant's own holding spool is not the controller's to know
+        st[_COMMAND] = spool_for_velocity(0.0, self._force(p1, p2), p1, p2, h)
         st[_FORCE_SLOW] = self._force(p1, p2)
         st[_TIP_SLOW] = sum(m.tip_deflection for m in samples) / n
         st[_DASHPOT] = self._dashpot_coefficient(theta, p1, p2)

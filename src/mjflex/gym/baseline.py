@@ -79,10 +79,11 @@ class BaselinePolicy:
                        **self.spec)
         self.controller = make_controller(spec)
         t = info["t"]
+        # told what a controller on this preset is told (mjflex.belief), not the episode's truth
         self.controller.reset(Setup(
-            params=params, theta0=info["theta0"], theta_final=target,
-            initial=_measured(t, info["initial"]), hold_spool=info["hold_spool"],
-            plant="mujoco", at_rest=tuple(_measured(t, row) for row in info["at_rest"])))
+            params=spec.controller_belief().params, theta0=info["theta0"], theta_final=target,
+            initial=_measured(t, info["initial"]), plant="mujoco",
+            at_rest=tuple(_measured(t, row) for row in info["at_rest"])))
         self._target = target
         self._spool_max = params.hydraulics.spool_max
 
