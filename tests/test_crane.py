@@ -67,28 +67,28 @@ def _one_per_class(preset):
 
 
 class TargetsMissed(AssertionError):
-    """Some stress class misses issue 13's targets (what the xfail below expects, and only
+    """Some stress class misses the suite's criteria (what the xfail below expects, and only
     that: any other failure of the test is a failure)."""
 
 
 # Issue 21 rebuilt ``realistic`` as a crane as built (an 80 mm cylinder at 63 % of the supply
 # holding 600 kg, an on-demand pump, a metering counterbalance valve, friction that sticks);
-# the crane controller is tuned for it in the next issue, not here. Measured with today's
-# controller: none of the 13 classes meets the targets (e.g. grid m_p 0 kg: not settled,
-# -1.04 deg, 3.5 significant reversals/s; pickup-move settles in 5.96 s > 2.42 s; supply 6 MPa:
-# -30 deg, no fully open reference). strict: the test fails once they all pass, to be made a
-# plain test again.
+# issue 22 (open) is to make the crane controller pass it. Measured with today's controller:
+# most classes miss DESIGN's per-segment criteria (the nominal 30 -> 60 deg move limit-cycles
+# at ~1.3 Hz; residual tip vibration 30-200 mm; supply 6 MPa: no fully open reference).
+# strict: the test fails once they all pass, to be made a plain test again.
 _UNTUNED = pytest.mark.xfail(
     raises=TargetsMissed, strict=True,
-    reason="issue 21: the crane controller is not yet tuned for the rebuilt realistic preset "
-           "(13 of 13 stress classes miss issue 13's targets; the next issue tunes it)")
+    reason="issue 22 (open): the crane controller does not yet pass the suite's criteria on "
+           "the rebuilt realistic preset")
 
 
 @pytest.mark.parametrize("preset", ["paper", pytest.param("realistic", marks=_UNTUNED)])
 def test_one_case_of_every_stress_class_meets_the_targets(preset):
-    # issue 13's targets (robustness.LIMITS): no stroke-end contact, settled, final error
-    # <= 0.1 deg, settling within 1.3 x min_move_time + 0.5 s (paper: at least 1.5 s), back in
-    # the band within 1.5 s of an event, <= 3 significant spool reversals/s with noise
+    # the suite's criteria (robustness.judge, DESIGN "Honest robustness"): no stroke-end
+    # contact, each segment settled within 1.3 x its min_move_time + 0.5 s (paper: at least
+    # 1.5 s), final error <= 0.1 deg, tip vibration <= 5 mm, hunting <= 1 swing/s, back within
+    # 0.2 deg in 1.5 s after an event
     cases = _one_per_class(preset)
     assert {c.cls for c in cases} == set(CLASSES) - {"links"}
     results = run_batch([c.spec for c in cases])

@@ -154,7 +154,10 @@ def test_compute_metrics_reports_the_segments_of_a_multi_move_trajectory():
     assert m["settling_time_s"] == m["segments"][0]["settling_time_s"]
     assert m["overshoot_pct"] == pytest.approx(100 * (BUMP - math.exp(-1.3 / TAU)), rel=1e-9)
     assert m["final_error_deg"] == pytest.approx(deg(0.01 * math.exp(-1.999 / 0.2)), rel=1e-9)
-    assert m["status"] == "not_settled"  # segment B never settled
+    # segment B never settled, but the next move cut it short: it counts as settled for the
+    # status (DESIGN "Honest robustness"; whether it had the time is the suite's to judge)
+    assert [seg["cut_short"] for seg in m["segments"]] == [False, True, False]
+    assert m["status"] == "settled"
 
 
 def test_swings_count_with_hysteresis():

@@ -1,363 +1,343 @@
-"""The stress suite (``mjflex robustness``): every class of case a crane controller must survive.
+"""The stress suite (``mjflex robustness``): named cases and seeded cases nobody tuned to.
 
-Classes (:func:`suite` builds them on one preset; ``mjflex robustness`` runs both, ``paper``
-and ``realistic``, by default):
+DESIGN "Honest robustness". The cases (:mod:`mjflex.robustness_cases`): the named ones
+(:func:`suite`, fixed numbers: a payload x β_e grid, moves over the stroke, pick-ups and drops,
+tip forces, a sequence, sensor noise, the pin on the boom, 5-40 links, supply pressures) and
+``K`` per class drawn from a seed (:func:`drawn_suite`: moves over the whole stroke, 1-3 deg
+moves, moves ending next to a stroke end, close sequences, payload changes and tip force steps
+and pulses while holding and while moving), each drawn case with the truth of every uncertain
+parameter drawn within :data:`MISMATCH` while the controller's belief stays at the preset's.
+``mjflex robustness`` runs them on ``paper``, ``realistic`` and ``mobile`` with ``pid`` beside
+the controller under test. The mismatch ranges and their draw are in
+:mod:`mjflex.robustness_mismatch`, the pass rates and tables in :mod:`mjflex.robustness_report`;
+everything is importable from here. docs/robustness.md is the user's guide.
 
-- ``grid``: payload 0-600 kg x β_e 1e9-2e9 (Table 1's ranges), 30 -> 60 deg;
-- ``stroke``: starts anywhere in the stroke, up and down, short and long moves;
-- ``pickup-hold`` / ``drop-hold``: the payload changes while the boom holds still;
-- ``pickup-move`` / ``drop-move``: it changes in the middle of a move;
-- ``force-step``: a held tip force (up, down, sideways); ``force-impulse``: a short hard push;
-- ``sequence``: three moves up and down, each given at its time;
-- ``noise``: sensor noise and quantisation levels;
-- ``ei``: the controller believes an EI off by ±5 %;
-- ``beam-mount``: the cylinder pinned on the flexible boom;
-- ``links``: chains of 5, 20 and 40 links (each at a stable physics step);
-- ``supply``: supply pressures 6-35 MPa.
+The verdict (:func:`judge`) is ``pass``, ``fail`` or ``infeasible``. A case is **infeasible**
+when a move of it cannot be completed by any valve command: its ``min_move_time_s`` is null
+(:func:`segment_move_times`: the fully open valve, from rest at the previous target with the
+payload then in force, never gets there within the run's duration, or runs into a stroke end);
+it is reported apart, the pass rate is over the feasible cases. A feasible case passes when the
+run never touches a stroke end (``end_stop_time_s`` = 0), did not stop early (diverged), and
+every segment passes. Segment i, with t_min its ``min_move_time_s`` and its limit
+``settle_factor`` x t_min + ``settle_offset_s`` (1.3 x t_min + 0.5 s; on ``paper`` at least
+``paper_settle_floor_s``, 1.5 s), is one of:
 
-Every case starts at rest on the MuJoCo plant (``RunSpec``'s default) and runs 6 s (``stroke``
-and ``supply``: 8 s; ``sequence``: 12 s). :func:`suite` gives 46 cases per preset for the crane
-controller (28 with ``quick``), 44 (26) for a controller without ``ei_scale``.
+- **cut short**: a move whose next move starts before its limit is up; it passes when it does
+  not overshoot its pass band (``pass_overshoot_deg``, how far the boom went past the target
+  in the direction from where the segment found it, is at most ``pass_band_deg``);
+- **move** (the last segment, or one given its whole limit): it settles into its pass band
+  max(2 % of the step, 0.2 deg) within the limit (``pass_settling_time_s``: before the first
+  event on a settled boom, if there is one; :func:`mjflex.metrics.segment_metrics`), and
+  passes the holding criteria below;
+- **hold** (no step): as a move with t_min = 0 (in its band within 0.5 s, on ``paper``
+  1.5 s: a boom that sags out of its band at the start of a hold and creeps back fails).
 
-The pass criteria: a case passes (:func:`judge`) when the run never touches a stroke end, its
-status is ``settled``, its final error is at most 0.1 deg, every move segment settles within
-its limit (1.3 x ``min_move_time_s`` + 0.5 s on ``realistic``; the same but at least 1.5 s on
-``paper``, whose grid target is 1.5 s), the boom is back inside its band within 1.5 s of every
-payload change or force event, and, with sensor noise on, the spool makes at most 3
-significant reversals per second (increments of at least 10 % of the peak spool). These are
-issue 13's targets; the numbers are in :data:`LIMITS`. In detail, all of:
+The holding criteria: |``final_error_deg``| (at the segment's last sample) <=
+``final_error_deg`` (0.1 deg); ``residual_tip_vibration_m`` (peak to peak of the true tip
+deflection over the segment's last second, or the second after it settled when the next move
+comes sooner) <= ``vibration_m`` (5 mm); ``hunting_swings_per_s`` (swings of the spool command
+of at least 5 % of 2 x ``spool_max``, with hysteresis, from settling to the segment's end, less
+1.5 s after each event: :func:`mjflex.metrics.segment_holding`) <= ``hunting_per_s`` (1 per
+second); after every event on a settled boom (inside its pass band for 0.5 s before it), back
+inside the 0.2 deg hold band for good within ``recovery_s`` (1.5 s) of the event (of a pulse's
+end); an event followed by the next event or move sooner than that, and not back by then, is not
+judged. The numbers are in :data:`LIMITS`. A run that could not be set up or run fails with its
+error (unless infeasible).
 
-1. ``end_stop_time_s`` == 0 (no time on an end stop);
-2. ``status`` is ``settled`` (not diverged, no end stop, every segment settled:
-   :func:`mjflex.metrics.run_status`);
-3. |``final_error_deg``| <= ``LIMITS["final_error_deg"]`` (0.1 deg, against the last target);
-4. every segment with a step (a hold, 0 deg, is judged by 5. only) settles within
-   ``settle_factor`` x t_open + ``settle_offset_s`` (1.3 x t_open + 0.5 s), on ``paper`` at
-   least ``paper_settle_floor_s`` (1.5 s); t_open is the time the fully open valve takes
-   over the segment's move from rest (:func:`mjflex.simulate.fully_open_move_time`: the run's
-   ``min_move_time_s`` for the first segment, a side run from the previous target for the
-   others); a segment with no such time fails;
-5. after each payload change and tip force (its start and, for a pulse, its end) the boom is
-   back in its segment's band for good within ``recovery_s`` (1.5 s); an event that comes
-   before its segment first entered the band (during a move) is covered by 4. instead;
-6. only where ``params.sim.sensor_noise`` > 0: ``significant_spool_cmd_reversals_per_s`` <=
-   ``significant_reversals_per_s`` (3 per second; reversals of the spool command counted over
-   increments of at least 10 % of its peak).
-
-A run that could not be set up or run fails with its error as the reason.
+Not judged any more: issue 13's "at most 3 significant spool reversals per second with sensor
+noise" (the hunting count replaces it; the number is still reported) and the ``ei`` class (the
+EI error is part of the mismatch).
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
-from dataclasses import dataclass, replace
 from typing import Any
 
-from mjflex.params import Params
-from mjflex.presets import preset_params
-from mjflex.registry import controller_entry
+from mjflex.robustness_cases import (
+    CLASSES,
+    DRAWN_CLASSES,
+    Case,
+    drawn_suite,
+    suite,
+    with_controller,
+)
+from mjflex.robustness_mismatch import MISMATCH, draw_truth
+from mjflex.robustness_report import pass_rate, summarize, table
 from mjflex.simulate import RunResult, RunSpec
-from mjflex.timeline import Move, PayloadChange, Timeline, TipForce
+from mjflex.timeline import PayloadChange
 
-__all__ = ["Case", "LIMITS", "CLASSES", "suite", "judge", "run_suite", "summarize", "table",
-           "with_controller"]
+__all__ = ["Case", "LIMITS", "CLASSES", "DRAWN_CLASSES", "MISMATCH", "suite", "drawn_suite",
+           "draw_truth", "judge", "segment_move_times", "run_suite", "summarize", "table",
+           "pass_rate", "with_controller"]
 
 LIMITS = {
     "final_error_deg": 0.1,
     "settle_factor": 1.3,  # x min_move_time_s
     "settle_offset_s": 0.5,
     "paper_settle_floor_s": 1.5,
-    "recovery_s": 1.5,
-    "significant_reversals_per_s": 3.0,
+    "recovery_s": 1.5,  # back in the 0.2 deg hold band after an event on a settled boom
+    "vibration_m": 0.005,  # residual tip vibration, peak to peak
+    "hunting_per_s": 1.0,  # swings of the spool command while holding
 }
 
 
-@dataclass(frozen=True)
-class Case:
-    """One stress case: its class, a label and the run.
-
-    Attributes
-    ----------
-    cls : str
-        Its class, one of :data:`CLASSES`.
-    label : str
-        What the case is, with its numbers (units in the text), e.g.
-        ``"m_p 0 kg, beta_e 1e+09 Pa"``.
-    spec : RunSpec
-        The run (angles [rad], duration [s], its timeline of moves and events).
-    """
-
-    cls: str
-    label: str
-    spec: RunSpec
-
-
-def _deg(x: float) -> float:
-    return math.radians(x)
-
-
-def _case(cls: str, label: str, params: Params, preset: str, controller: str, theta0: float,
-          moves: list[tuple[float, float]], events: tuple = (), duration: float = 6.0,
-          options: dict[str, Any] | None = None) -> Case:
-    timeline = Timeline(tuple(Move(at, _deg(th)) for at, th in moves), events)
-    spec = RunSpec(params=params, controller=controller, theta0=_deg(theta0),
-                   theta_final=_deg(moves[0][1]), duration=duration, timeline=timeline,
-                   preset=preset, options=dict(options or {}))
-    return Case(cls, label, spec)
-
-
-def suite(preset: str, controller: str = "crane", quick: bool = False,
-          options: dict[str, Any] | None = None) -> list[Case]:
-    """Every case of the suite on ``preset`` for ``controller`` (``quick``: a few per class;
-    ``options`` go to every case's controller).
+def segment_move_times(spec: RunSpec) -> list[float | None]:
+    """Each segment's ``min_move_time_s`` [s]: the fully open valve's time from rest at the
+    previous target (``theta0`` for the first) to its target, with the payload then in force
+    (the run's, changed by every payload event at or before the segment's start), on the run's
+    plant and truth, within the run's duration (:func:`mjflex.move_time.fully_open_move_time`,
+    cached per parameter set and move). 0.0 for a hold; None where the valve never gets there.
 
     Parameters
     ----------
-    preset : str
-        A preset name (:func:`mjflex.presets.preset_params`), e.g. ``"paper"``,
-        ``"realistic"``; each case's parameters are the preset's with the case's changes.
-    controller : str
-        A name of :data:`~mjflex.registry.CONTROLLERS` (default ``"crane"``); the ``ei``
-        class only for a controller that takes ``ei_scale``.
-    quick : bool
-        A subset of every class (28 cases for the crane instead of 46).
-    options : dict, optional
-        Controller options for every case; a case's own options (the ``ei`` class's
-        ``ei_scale``) win.
+    spec : RunSpec
+        The run.
 
     Returns
     -------
-    list of Case
-        Class by class as listed in the module docstring (the pick-up and drop cases
-        interleaved).
-
-    Examples
-    --------
-    >>> from collections import Counter
-    >>> from mjflex.robustness import suite
-    >>> cases = suite("paper")
-    >>> len(cases), len(suite("paper", quick=True)), len(suite("paper", "backstepping"))
-    (46, 28, 44)
-    >>> Counter(c.cls for c in cases)["grid"], cases[0].label
-    (12, 'm_p 0 kg, beta_e 1e+09 Pa')
+    list of float or None
+        One per move of ``spec.moves()``.
     """
-    cases = _suite(preset, controller, quick)
-    if options:
-        cases = [replace(c, spec=replace(c.spec, options={**options, **c.spec.options}))
-                 for c in cases]
-    return cases
+    with warnings.catch_warnings():  # a failed side run is a null, said by the verdict
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return _segment_move_times(spec)
 
 
-def _suite(preset: str, controller: str, quick: bool) -> list[Case]:
-    base = preset_params(preset)
-    c = controller
-    cases: list[Case] = []
-    add = cases.append
-    payloads = (0.0, 600.0) if quick else (0.0, 200.0, 400.0, 600.0)
-    betas = (1.0e9, 2.0e9) if quick else (1.0e9, 1.5e9, 2.0e9)
-    for m in payloads:
-        for b in betas:
-            add(_case("grid", f"m_p {m:g} kg, beta_e {b:.2g} Pa",
-                      base.replace(payload=m, beta_e=b), preset, c, 30, [(0.0, 60)]))
-    moves = ((16, 40), (20, 70), (40, 16), (70, 20), (30, 89), (89, 30), (50, 55), (16, 89))
-    for a, b in moves[:4] if quick else moves:
-        add(_case("stroke", f"{a} -> {b} deg", base, preset, c, a, [(0.0, b)], duration=8.0))
-    for m0, m1, cls in ((0.0, 500.0, "pickup-hold"), (500.0, 0.0, "drop-hold"),
-                        (600.0, 0.0, "drop-hold"), (0.0, 600.0, "pickup-hold")):
-        if quick and m1 == 600.0 or quick and m0 == 600.0:
+def _segment_move_times(spec: RunSpec) -> list[float | None]:
+    """:func:`segment_move_times` without its warnings filter (not thread-safe: the caller
+    sets one around every thread)."""
+    from mjflex.move_time import fully_open_move_time
+
+    timeline = spec.moves()
+    changes = [e for e in timeline.events if isinstance(e, PayloadChange)]
+    out: list[float | None] = []
+    prev = spec.theta0
+    for move in timeline.moves:
+        if move.theta == prev:
+            out.append(0.0)
             continue
-        add(_case(cls, f"hold 45 deg, {m0:g} -> {m1:g} kg at 2 s", base.replace(payload=m0),
-                  preset, c, 45, [(0.0, 45)], (PayloadChange(2.0, m1),)))
-    for m0, m1, cls in ((400.0, 600.0, "pickup-move"), (400.0, 0.0, "drop-move"),
-                        (0.0, 400.0, "pickup-move")):
-        add(_case(cls, f"30 -> 60 deg, {m0:g} -> {m1:g} kg at 0.8 s", base.replace(payload=m0),
-                  preset, c, 30, [(0.0, 60)], (PayloadChange(0.8, m1),)))
-    for f, label in (((0.0, -2000.0), "-2 kN z"), ((0.0, 2000.0), "+2 kN z"),
-                     ((1500.0, 0.0), "+1.5 kN x")):
-        add(_case("force-step", f"{label} held from 3 s", base, preset, c, 30, [(0.0, 60)],
-                  (TipForce(3.0, *f),)))
-    for f in (-10000.0, 10000.0):
-        add(_case("force-impulse", f"{f / 1e3:+g} kN z for 0.1 s at 3 s", base, preset, c, 30,
-                  [(0.0, 60)], (TipForce(3.0, 0.0, f, 0.1),)))
-    add(_case("sequence", "30 -> 60 -> 35 -> 70 deg at 0 / 4 / 8 s", base, preset, c, 30,
-              [(0.0, 60), (4.0, 35), (8.0, 70)], duration=12.0))
-    for level in (1.0, 3.0) if quick else (1.0, 3.0, 5.0):
-        add(_case("noise", f"sensor_noise {level:g}, resolution {level:g}",
-                  base.replace(sensor_noise=level, sensor_resolution=level, seed=1), preset, c,
-                  30, [(0.0, 60)]))
-    if controller_entry(controller).ei_scale:
-        for scale in (0.95, 1.05):
-            add(_case("ei", f"controller believes EI x {scale:g}", base, preset, c, 30,
-                      [(0.0, 60)], options={"ei_scale": scale}))
-    add(_case("beam-mount", "mount = beam", base.replace(mount="beam"), preset, c, 30,
-              [(0.0, 60)]))
-    for links, dt in ((5, 1.0e-4), (20, 5.0e-5), (40, 2.5e-5)):
-        if quick and links == 40:
-            continue
-        add(_case("links", f"links {links}, dt {dt:g} s", base.replace(links=links, timestep=dt),
-                  preset, c, 30, [(0.0, 60)]))
-    for ps in (6e6, 1e7, 1.6e7, 3.5e7):
-        if quick and ps in (1e7, 1.6e7):
-            continue
-        add(_case("supply", f"supply_pressure {ps / 1e6:g} MPa", base.replace(supply_pressure=ps),
-                  preset, c, 30, [(0.0, 60)], duration=8.0))
-    return cases
+        payload = spec.params.boom.payload
+        for e in changes:
+            if e.at <= move.at + 1e-12:
+                payload = e.payload
+        params = (spec.params if payload == spec.params.boom.payload
+                  else spec.params.replace(payload=payload))
+        out.append(fully_open_move_time(params, spec.plant, prev, move.theta, spec.duration))
+        prev = move.theta
+    return out
 
 
-CLASSES = ("grid", "stroke", "pickup-hold", "drop-hold", "pickup-move", "drop-move",
-           "force-step", "force-impulse", "sequence", "noise", "ei", "beam-mount", "links",
-           "supply")
+def _guarded_move_times(spec: RunSpec) -> list[float | None] | None:
+    try:
+        return _segment_move_times(spec)
+    except Exception:  # noqa: BLE001 - judged (and reported) by judge
+        return None
 
 
-def _recovery(result: RunResult) -> float | None:
-    """Longest time [s] from a payload change or force event (its start and, for a pulse, its
-    end) to being back inside the band for good, within the event's segment; None if never.
-    An event during a move (before its segment first entered its band) is judged by the
-    segment's settling limit instead: the boom was not in a band to come back to."""
-    from mjflex.metrics import _first_settled
-
-    m, timeline, traj = result.metrics, result.spec.moves(), result.trajectory
-    worst = 0.0
-    segs = m["segments"]
-    for event in timeline.events:
-        times = [event.at] + ([event.end] if isinstance(event, TipForce)
-                              and math.isfinite(event.end) else [])
-        for t_event in times:
-            i, seg = max(((k, s) for k, s in enumerate(segs) if s["start_s"] <= t_event + 1e-12),
-                         key=lambda ks: ks[1]["start_s"])
-            end = segs[i + 1]["start_s"] if i + 1 < len(segs) else math.inf
-            sel = (traj.t >= seg["start_s"]) & (traj.t < end)
-            inside = abs(traj.theta[sel] - timeline.moves[i].theta) <= math.radians(
-                seg["band_deg"])
-            first = _first_settled(traj.t[sel], inside, 0.0)
-            if first is None or traj.t[sel][first] > t_event:
-                continue  # during the move
-            if seg["settling_time_s"] is None:
-                return None
-            worst = max(worst, seg["start_s"] + seg["settling_time_s"] - t_event)
-    return worst
+def _limit(t_min: float, preset: str) -> float:
+    limit = LIMITS["settle_factor"] * t_min + LIMITS["settle_offset_s"]
+    return max(limit, LIMITS["paper_settle_floor_s"]) if preset == "paper" else limit
 
 
-def judge(case: Case, result: RunResult | str) -> dict[str, Any]:
+def _head(case: Case) -> dict[str, Any]:
+    spec = case.spec
+    return {"class": case.cls, "label": case.label, "preset": spec.preset,
+            "controller": spec.controller, "drawn": case.draw is not None}
+
+
+def _worst(values: list[float | None]) -> float | None:
+    vals = [v for v in values if v is not None]
+    return max(vals, key=abs) if vals else None
+
+
+def judge(case: Case, result: RunResult | str | None,
+          move_times: list[float | None] | None = None) -> dict[str, Any]:
     """The case's verdict and the numbers behind it (see the module docstring).
 
     Parameters
     ----------
     case : Case
-        The case (its spec sets the preset's settling floor, the moves and events judged and
-        whether sensor noise is on).
-    result : RunResult or str
-        Its run, or the text of the error that stopped it (the case then fails with it).
+        The case (its spec sets the preset's settling floor, the moves and events judged).
+    result : RunResult or str or None
+        Its run, the text of the error that stopped it (the case then fails with it, unless
+        infeasible), or None: not run (only for an infeasible case: it is judged infeasible
+        without a run; a feasible one fails, "not run").
+    move_times : list of float or None, optional
+        :func:`segment_move_times` of the case (computed here if not given).
 
     Returns
     -------
     dict
-        ``class``, ``label``, ``pass`` (bool) and ``why`` (every failed criterion, ``"; "``
-        separated, empty on a pass); for a run also ``settling_time_s`` (the longest segment
-        settling [s], None if no segment with a step settled), ``settle_ratio`` (the worst
-        settling over its limit, inf if a segment never settles), ``final_error_deg`` [deg],
-        ``max_deviation_deg`` (the largest deviation after first settling over the segments
-        that settled [deg]; None if none did),
-        ``recovery_s`` (the longest time back into the band after an event [s], inf if never),
-        ``significant_reversals_per_s`` and ``spool_cmd_reversals_per_s`` [1/s],
-        ``min_move_time_s`` [s] (the fully open valve's time the first moving segment was
-        judged against: the run's, or a side run's where the run reports none; None for a
-        run of holds only) and ``status``.
+        ``class``, ``label``, ``preset``, ``controller``, ``drawn``, ``verdict`` (``"pass"``,
+        ``"fail"`` or ``"infeasible"``), ``pass`` (bool), ``feasible`` (bool), ``why`` (every
+        failed criterion, ``"; "`` separated, empty on a pass; for an infeasible case which
+        move cannot be made), ``min_move_time_s`` [s] (the first moving segment's, None for
+        holds only or where it is null); for a run also ``status``, ``settling_time_s`` (the
+        longest judged settling [s]), ``settle_ratio`` (the worst settling over its limit,
+        inf if a judged move never settles), ``final_error_deg`` [deg], ``vibration_m`` [m],
+        ``hunting_per_s`` [1/s], ``recovery_s`` [s] (the worst of each over the judged
+        segments; recovery inf where not back), ``max_deviation_deg`` [deg],
+        ``significant_reversals_per_s`` and ``spool_cmd_reversals_per_s`` [1/s] (reported,
+        not judged) and ``segments``: per segment its ``kind`` (``move``, ``cut short``,
+        ``hold``), ``min_move_time_s``, ``limit_s``, ``settling_time_s`` (the pass band's),
+        ``final_error_deg``, ``vibration_m``, ``hunting_per_s`` and ``recovery_s``.
 
     Examples
     --------
-    The first grid case (0 kg, β_e 1e9 Pa, 30 -> 60 deg) on the analytic arm for 2 s:
+    A synthetic run: one 30 deg move that settles in 1.2 s against a fully open time of 1 s
+    (limit 1.8 s), but whose tip still rings 8 mm:
 
-    >>> from dataclasses import replace
     >>> from mjflex.robustness import judge, suite
-    >>> from mjflex.simulate import run
-    >>> case = suite("paper")[0]
-    >>> case = replace(case, spec=replace(case.spec, plant="analytic", duration=2.0))
-    >>> verdict = judge(case, run(case.spec))
-    >>> verdict["pass"], verdict["status"], round(verdict["settle_ratio"], 1)
-    (True, 'settled', 0.4)
-    >>> judge(case, "SimulationError: diverged")["why"]
-    'SimulationError: diverged'
+    >>> from mjflex.simulate import RunResult
+    >>> case = suite("realistic")[0]
+    >>> seg = {"step_deg": 30.0, "pass_settling_time_s": 1.2, "settling_time_s": 1.2,
+    ...        "overshoot_pct": 0.0, "final_error_deg": 0.02, "pass_band_deg": 0.6,
+    ...        "residual_tip_vibration_m": 0.008, "hunting_swings_per_s": 0.0, "events": []}
+    >>> metrics = {"end_stop_time_s": 0.0, "status": "settled", "segments": [seg]}
+    >>> v = judge(case, RunResult(case.spec, None, metrics), move_times=[1.0])
+    >>> v["verdict"], v["why"], round(v["settle_ratio"], 3)
+    ('fail', 'segment 0: residual tip vibration 8.0 mm > 5 mm', 0.667)
+    >>> judge(case, None, move_times=[None])["verdict"]
+    'infeasible'
     """
-    if isinstance(result, str):
-        return {"class": case.cls, "label": case.label, "pass": False, "why": result}
-    m = result.metrics
     spec = case.spec
-    why = []
+    out = _head(case)
+    timeline = spec.moves()
+    moves = timeline.moves
+    if move_times is None:
+        try:
+            move_times = segment_move_times(spec)
+        except Exception as exc:  # noqa: BLE001 - a spec that cannot even be side-run
+            move_times = [None] * len(moves)
+            if result is None:
+                result = f"{type(exc).__name__}: {exc}"
+    steps = [moves[0].theta - spec.theta0] + [moves[i].theta - moves[i - 1].theta
+                                              for i in range(1, len(moves))]
+    moving = [t for t, s in zip(move_times, steps, strict=True) if s != 0.0]
+    out["min_move_time_s"] = moving[0] if moving else None
+    unreachable = [i for i, (t, s) in enumerate(zip(move_times, steps, strict=True))
+                   if s != 0.0 and t is None]
+    if unreachable:
+        where = ", ".join(f"segment {i} ({math.degrees(moves[i].theta):.2f} deg)"
+                          for i in unreachable)
+        out.update(verdict="infeasible", feasible=False, why=f"the fully open valve never "
+                   f"gets there: {where} (min_move_time_s null)")
+        out["pass"] = False
+        return out
+    out["feasible"] = True
+    if not isinstance(result, RunResult):
+        out.update(verdict="fail", why=result if isinstance(result, str) else "not run")
+        out["pass"] = False
+        return out
+    m = result.metrics
+    why: list[str] = []
     if m["end_stop_time_s"] > 0.0:
         why.append(f"on an end stop {m['end_stop_time_s']:.2f} s")
-    if m["status"] != "settled":
-        why.append(f"status {m['status']}")
-    if abs(m["final_error_deg"]) > LIMITS["final_error_deg"]:
-        why.append(f"final error {m['final_error_deg']:+.3f} deg")
-    mmt = m.get("min_move_time_s")
-    judged_mmt = None  # the first moving segment's reference, as judged
-    worst_ratio = 0.0
-    settle_worst = None
+    if m["status"] == "diverged" or m.get("failed"):
+        why.append(f"stopped: {m.get('failure') or m['status']}")
+    rows = []
     for i, seg in enumerate(m["segments"]):
-        if seg["step_deg"] == 0.0:
-            continue  # a hold: judged by its recovery after the events
-        target = spec.moves().moves[i].theta
-        prev = spec.theta0 if i == 0 else spec.moves().moves[i - 1].theta
-        seg_mmt = mmt if i == 0 else None
-        if seg_mmt is None:
-            from mjflex.move_time import fully_open_move_time
+        row = _judge_segment(i, seg, moves, move_times[i], spec.preset, why)
+        rows.append(row)
+    ratios = [r["ratio"] for r in rows if r.get("ratio") is not None]
+    settles = [r["settling_time_s"] for r in rows if r["kind"] != "cut short"]
+    recoveries = [x for r in rows for x in r["recovery_s"]]
+    deviations = [s.get("max_deviation_deg") for s in m["segments"]]
+    out.update({
+        "verdict": "fail" if why else "pass", "pass": not why, "why": "; ".join(why),
+        "status": m["status"],
+        "settling_time_s": _worst([s for s in settles if s is not None]),
+        "settle_ratio": max(ratios) if ratios else None,
+        "final_error_deg": _worst([r["final_error_deg"] for r in rows]),
+        "vibration_m": _worst([r["vibration_m"] for r in rows]),
+        "hunting_per_s": _worst([r["hunting_per_s"] for r in rows]),
+        "recovery_s": _worst(recoveries),
+        "max_deviation_deg": _worst(deviations),
+        "significant_reversals_per_s": m.get("significant_spool_cmd_reversals_per_s"),
+        "spool_cmd_reversals_per_s": m.get("spool_cmd_reversals_per_s"),
+        "segments": [{k: v for k, v in r.items() if k != "ratio"} for r in rows],
+    })
+    return out
 
-            seg_mmt = fully_open_move_time(spec.params, spec.plant, prev, target, spec.duration)
-        if seg_mmt is None:
-            why.append(f"segment {i}: no fully open reference (fully_open_move_time)")
-            continue
-        if judged_mmt is None:
-            judged_mmt = seg_mmt
-        limit = LIMITS["settle_factor"] * seg_mmt + LIMITS["settle_offset_s"]
-        if spec.preset == "paper":
-            limit = max(limit, LIMITS["paper_settle_floor_s"])
-        ts = seg["settling_time_s"]
-        if ts is None:
+
+def _judge_segment(i: int, seg: dict[str, Any], moves: tuple, t_min: float | None,
+                   preset: str, why: list[str]) -> dict[str, Any]:
+    """One segment's criteria (module docstring); failures appended to ``why``."""
+    step = seg["step_deg"]
+    last = i + 1 == len(moves)
+    length = math.inf if last else moves[i + 1].at - moves[i].at
+    limit = _limit(0.0 if step == 0.0 else t_min, preset) if t_min is not None else None
+    kind = ("hold" if step == 0.0 else
+            "cut short" if limit is not None and length < limit else "move")
+    settle = seg.get("pass_settling_time_s", seg.get("settling_time_s"))
+    row: dict[str, Any] = {"kind": kind, "min_move_time_s": t_min, "limit_s": limit,
+                           "settling_time_s": settle, "final_error_deg": None,
+                           "vibration_m": None, "hunting_per_s": None, "recovery_s": [],
+                           "ratio": None}
+    band = seg.get("pass_band_deg", seg.get("band_deg"))
+    if kind == "cut short":
+        over = seg.get("pass_overshoot_deg", seg.get("overshoot_pct", 0.0) / 100.0 * abs(step))
+        if band is not None and over > band:
+            why.append(f"segment {i} (cut short) overshoots {over:.2f} deg > its band "
+                       f"{band:.2f} deg")
+        return row
+    if limit is not None:  # a move or a hold (t_min 0: 0.5 s, on paper 1.5 s)
+        if settle is None:
             why.append(f"segment {i} never settles (limit {limit:.2f} s)")
-            worst_ratio = math.inf
-        elif ts > limit:
-            why.append(f"segment {i} settles in {ts:.2f} s > {limit:.2f} s")
-        if ts is not None:
-            settle_worst = max(settle_worst or 0.0, ts)
-            worst_ratio = max(worst_ratio, ts / limit)
-    recovery = _recovery(result) if spec.moves().events else 0.0
-    if recovery is None:
-        why.append("never back in the band after an event")
-    elif recovery > LIMITS["recovery_s"]:
-        why.append(f"back in the band {recovery:.2f} s after an event > {LIMITS['recovery_s']} s")
-    noisy = spec.params.sim.sensor_noise > 0.0
-    sig = m["significant_spool_cmd_reversals_per_s"]
-    if noisy and sig > LIMITS["significant_reversals_per_s"]:
-        why.append(f"{sig:.1f} significant spool command reversals/s")
-    # after first settling; a segment that never settled has none (its failure is in ``why``)
-    deviations = [s["max_deviation_deg"] for s in m["segments"]
-                  if s["max_deviation_deg"] is not None]
-    deviation = max(deviations) if deviations else None
-    return {"class": case.cls, "label": case.label, "pass": not why, "why": "; ".join(why),
-            "settling_time_s": settle_worst, "settle_ratio": worst_ratio,
-            "final_error_deg": m["final_error_deg"], "max_deviation_deg": deviation,
-            "recovery_s": math.inf if recovery is None else recovery,
-            "significant_reversals_per_s": sig,
-            "spool_cmd_reversals_per_s": m["spool_cmd_reversals_per_s"],
-            "min_move_time_s": judged_mmt, "status": m["status"]}
+            row["ratio"] = math.inf
+        else:
+            row["ratio"] = settle / limit
+            if settle > limit:
+                why.append(f"segment {i} settles in {settle:.2f} s > {limit:.2f} s")
+    err = seg.get("final_error_deg")
+    row["final_error_deg"] = err
+    if err is not None and abs(err) > LIMITS["final_error_deg"]:
+        why.append(f"segment {i}: final error {err:+.3f} deg")
+    vib = seg.get("residual_tip_vibration_m")
+    row["vibration_m"] = vib
+    if vib is not None and vib > LIMITS["vibration_m"]:
+        why.append(f"segment {i}: residual tip vibration {vib * 1e3:.1f} mm > "
+                   f"{LIMITS['vibration_m'] * 1e3:g} mm")
+    hunt = seg.get("hunting_swings_per_s")
+    row["hunting_per_s"] = hunt
+    if hunt is not None and hunt > LIMITS["hunting_per_s"]:
+        why.append(f"segment {i}: hunting {hunt:.2f} swings/s > {LIMITS['hunting_per_s']:g}")
+    for ev in seg.get("events", []):
+        if not ev["on_settled"]:
+            continue  # during the move: the settling limit covers it
+        rec = ev["recovery_s"]
+        if rec is None:
+            if ev["window_s"] >= LIMITS["recovery_s"] - 2e-3:
+                row["recovery_s"].append(math.inf)
+                why.append(f"segment {i}: not back within 0.2 deg after the event at "
+                           f"{ev['at_s']:g} s")
+            continue
+        row["recovery_s"].append(rec)
+        if rec > LIMITS["recovery_s"]:
+            why.append(f"segment {i}: back within 0.2 deg {rec:.2f} s after the event at "
+                       f"{ev['at_s']:g} s > {LIMITS['recovery_s']:g} s")
+    return row
 
 
 def run_suite(cases: list[Case], workers: int = 1,
               progress: Callable[[int, Any], None] | None = None) -> list[dict[str, Any]]:
-    """Run and judge every case (in lockstep batches on ``workers`` cores).
+    """Judge every case: the infeasible ones without a run, the others run first (one batch per
+    controller, :func:`mjflex.sweep.engines.run_many` on ``workers`` cores).
 
     Parameters
     ----------
     cases : list of Case
-        The cases (:func:`suite`, :func:`with_controller`).
+        The cases (:func:`suite`, :func:`drawn_suite`, :func:`with_controller`).
     workers : int
         Cores for the runs (:func:`mjflex.sweep.engines.run_many`; default 1: one after
         another in this thread).
     progress : callable, optional
-        ``progress(index, result)`` as each run finishes (``result`` a
-        :class:`~mjflex.simulate.RunResult` or the text of its error).
+        ``progress(index, result)`` as each run finishes (``index`` counts the runs, the
+        infeasible cases are not run; ``result`` a :class:`~mjflex.simulate.RunResult` or the
+        text of its error).
 
     Returns
     -------
@@ -365,114 +345,33 @@ def run_suite(cases: list[Case], workers: int = 1,
         :func:`judge`'s verdict of each case, in the order of ``cases``; a case whose run
         raised fails with the error's text, the others still run.
     """
+    from concurrent.futures import ThreadPoolExecutor
+
     from mjflex.sweep.engines import run_many
     from mjflex.sweep.points import run_guarded
 
-    results = run_many([c.spec for c in cases], workers=workers, fn=run_guarded,
-                       on_result=progress)
-    return [judge(c, r) for c, r in zip(cases, results, strict=True)]
+    # the side runs first, on threads (the physics releases the GIL: 2 threads take half the
+    # time of one, measured), each case's feasibility known before anything runs
+    with warnings.catch_warnings(), ThreadPoolExecutor(max(1, workers)) as pool:
+        warnings.simplefilter("ignore", RuntimeWarning)
+        times = list(pool.map(_guarded_move_times, [c.spec for c in cases]))
+    todo = [i for i, t in enumerate(times)
+            if t is None or all(x is not None for x in t)]
+    results: list[Any] = [None] * len(cases)
+    done = 0
+    # one batch per controller: a batch of compiled laws runs whole on threads, one that mixes
+    # in a Python law runs in lockstep on the Python tick (measured: crane 4.8 s + pid 16 s
+    # apart, 34 s together, for 10 realistic cases)
+    for controller in dict.fromkeys(cases[i].spec.controller for i in todo):
+        group = [i for i in todo if cases[i].spec.controller == controller]
 
+        def on_result(j: int, r: Any, group: list[int] = group, offset: int = done) -> None:
+            if progress is not None:
+                progress(offset + j, r)
 
-def summarize(verdicts: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Per class: cases, passed, worst settling ratio (settling / its limit), worst |final
-    error|, worst deviation after first settling, worst recovery, worst significant reversals.
-
-    Parameters
-    ----------
-    verdicts : list of dict
-        :func:`judge`'s verdicts (:func:`run_suite`).
-
-    Returns
-    -------
-    list of dict
-        One row per class present, in the order of :data:`CLASSES`: ``class``, ``cases``,
-        ``passed``, and the largest magnitude over the class's cases of each number (None if
-        no case has it): ``worst_settle_ratio`` [-], ``worst_settling_s`` [s],
-        ``worst_final_error_deg`` [deg], ``worst_deviation_deg`` [deg], ``worst_recovery_s``
-        [s] and ``worst_significant_reversals`` [1/s].
-    """
-    rows = []
-    for cls in CLASSES:
-        vs = [v for v in verdicts if v["class"] == cls]
-        if not vs:
-            continue
-        def worst(key: str, vs: list = vs) -> float | None:
-            vals = [abs(v[key]) for v in vs if v.get(key) is not None]
-            return max(vals) if vals else None
-        rows.append({"class": cls, "cases": len(vs), "passed": sum(v["pass"] for v in vs),
-                     "worst_settle_ratio": worst("settle_ratio"),
-                     "worst_settling_s": worst("settling_time_s"),
-                     "worst_final_error_deg": worst("final_error_deg"),
-                     "worst_deviation_deg": worst("max_deviation_deg"),
-                     "worst_recovery_s": worst("recovery_s"),
-                     "worst_significant_reversals": worst("significant_reversals_per_s")})
-    return rows
-
-
-def table(rows: list[dict[str, Any]], title: str) -> str:
-    """A Markdown table of :func:`summarize`'s rows.
-
-    Parameters
-    ----------
-    rows : list of dict
-        :func:`summarize`'s rows.
-    title : str
-        The heading (``### title``).
-
-    Returns
-    -------
-    str
-        The heading, one line per class (settling [s] with its ratio to the limit, final
-        error and deviation [deg], recovery [s], significant reversals [1/s]; ``-`` for a
-        missing number, ``never`` for an infinite one) and a last line of the cases passed.
-
-    Examples
-    --------
-    >>> from mjflex.robustness import judge, suite, summarize, table
-    >>> cases = suite("paper", quick=True)
-    >>> rows = summarize([judge(c, "not run") for c in cases])
-    >>> rows[0]["class"], rows[0]["cases"], rows[0]["passed"]
-    ('grid', 4, 0)
-    >>> print(table(rows, "not run").splitlines()[-1])
-    0/28 cases pass (0 %).
-    """
-    def f(v: float | None, fmt: str) -> str:
-        return "-" if v is None else ("never" if v == math.inf else format(v, fmt))
-    out = [f"### {title}", "",
-           "| class | pass | worst settling [s] (x limit) | worst final error [deg] | "
-           "worst deviation [deg] | worst recovery [s] | worst sig. reversals [1/s] |",
-           "|---|---|---|---|---|---|---|"]
-    for r in rows:
-        out.append(f"| {r['class']} | {r['passed']}/{r['cases']} | "
-                   f"{f(r['worst_settling_s'], '.2f')} ({f(r['worst_settle_ratio'], '.2f')}) | "
-                   f"{f(r['worst_final_error_deg'], '.3f')} | "
-                   f"{f(r['worst_deviation_deg'], '.2f')} | {f(r['worst_recovery_s'], '.2f')} | "
-                   f"{f(r['worst_significant_reversals'], '.1f')} |")
-    total = sum(r["cases"] for r in rows)
-    passed = sum(r["passed"] for r in rows)
-    out += ["", f"{passed}/{total} cases pass ({100 * passed / max(total, 1):.0f} %)."]
-    return "\n".join(out)
-
-
-def with_controller(cases: list[Case], controller: str) -> list[Case]:
-    """The same cases for another controller, their options dropped (the ``ei`` class only
-    for a controller that takes ``ei_scale``, with it: :data:`mjflex.registry.CONTROLLERS`).
-
-    Parameters
-    ----------
-    cases : list of Case
-        Cases of :func:`suite` (built for any controller).
-    controller : str
-        A name of :data:`~mjflex.registry.CONTROLLERS`.
-
-    Returns
-    -------
-    list of Case
-        The cases with ``controller`` and no options, but the ``ei`` cases, which keep their
-        ``ei_scale`` and are left out for a controller that does not take it (46 crane cases
-        give 44 for ``backstepping``).
-    """
-    takes_ei = controller_entry(controller).ei_scale
-    return [replace(c, spec=replace(c.spec, controller=controller,
-                                    options=dict(c.spec.options) if c.cls == "ei" else {}))
-            for c in cases if takes_ei or c.cls != "ei"]
+        ran = run_many([cases[i].spec for i in group], workers=workers, fn=run_guarded,
+                       on_result=on_result)
+        for i, r in zip(group, ran, strict=True):
+            results[i] = r
+        done += len(group)
+    return [judge(c, r, t) for c, r, t in zip(cases, results, times, strict=True)]

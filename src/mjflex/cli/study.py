@@ -16,6 +16,7 @@ from mjflex import outputs
 from mjflex.cli.common import (
     Interrupted,
     UsageError,
+    belief_from_args,
     check_design,
     check_outputs,
     check_run_size,
@@ -213,6 +214,11 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 # --- robustness ----------------------------------------------------------------------------
 
+MAX_CASES = 1000
+"""Most ``robustness --cases`` (per class): 1000 x 10 classes x 3 presets x 2 controllers are
+60 000 runs, days on a workstation."""
+
+
 def _build_robustness(p: argparse.ArgumentParser) -> None:
     from mjflex.presets import PRESETS
 
@@ -220,38 +226,125 @@ def _build_robustness(p: argparse.ArgumentParser) -> None:
                    help="preset(s) to run the suite on (repeatable; default: every preset)")
     p.add_argument("--controller", choices=tuple(CONTROLLERS), default="crane",
                    help="controller under test (default crane)")
-    p.add_argument("--quick", action="store_true", help="a few cases per class")
+    p.add_argument("--seed", type=int_option(0, MAX_SEED), default=0, metavar="N",
+                   help="seed of the drawn cases (default 0)")
+    p.add_argument("--cases", type=int_option(0, MAX_CASES, " per class"), default=3,
+                   metavar="K", help="cases drawn per class (default 3; 0: the named cases "
+                                     "only)")
+    p.add_argument("--no-mismatch", action="store_true",
+                   help="the drawn cases' truth at the preset's values (default: every "
+                        "uncertain parameter drawn within its range, mjflex."
+                        "robustness_mismatch.MISMATCH, the controller told the preset's)")
+    p.add_argument("--no-named", action="store_true",
+                   help="the drawn cases only (default: the named cases too)")
+    p.add_argument("--quick", action="store_true", help="a few named cases per class")
+    p.add_argument("--no-peer", action="store_true",
+                   help="do not run pid beside the controller under test")
+    p.add_argument("--min-pass", type=finite_float, default=1.0, metavar="F",
+                   help="exit 1 when fewer than this fraction of the feasible cases pass "
+                        "(0-1, default 1.0)")
     p.add_argument("--workers", type=worker_count, default=None, metavar="N",
                    help="cores for the batched physics (default: the cores available)")
-    add_json(p, "every case's verdict and numbers")
+    add_json(p, "every case (label, class, seed, drawn truth, verdict, reasons, numbers) and "
+                "the per-class tables")
+
+
+def _peer(args: argparse.Namespace) -> str | None:
+    """The controller run beside the one under test: pid, unless it is pid or --no-peer."""
+    if args.no_peer or args.controller == "pid" or "pid" not in CONTROLLERS:
+        return None
+    return "pid"
+
+
+def _case_record(case: Any, verdict: dict[str, Any]) -> dict[str, Any]:
+    draw = case.draw or {}
+    return {**verdict, "seed": draw.get("seed"), "k": draw.get("k"),
+            "entropy": draw.get("entropy"), "truth": draw.get("truth"),
+            "mismatch": draw.get("mismatch"), "noise_seed": draw.get("noise_seed"),
+            "theta0_deg": math.degrees(case.spec.theta0), "duration_s": case.spec.duration}
 
 
 def _cmd_robustness(args: argparse.Namespace) -> int:
     from mjflex.presets import PRESETS
-    from mjflex.robustness import run_suite, suite, summarize, table, with_controller
-    from mjflex.sweep.engines import default_workers
+    from mjflex.robustness import (
+        LIMITS,
+        MISMATCH,
+        drawn_suite,
+        pass_rate,
+        run_suite,
+        suite,
+        summarize,
+        table,
+        with_controller,
+    )
+    from mjflex.sweep.engines import Progress, default_workers
 
+    if not 0.0 <= args.min_pass <= 1.0:
+        raise UsageError(f"--min-pass must be a fraction within [0, 1], got {args.min_pass:g}")
+    if args.no_named and args.cases == 0:
+        raise UsageError("nothing to run: --no-named with --cases 0")
     to_stdout = check_outputs(json=args.json)
-    out: list[dict[str, Any]] = []
-    for preset in args.preset or list(PRESETS):
-        cases = suite(preset, "crane", quick=args.quick)
-        if args.controller != "crane":
-            cases = with_controller(cases, args.controller)
+    say = (lambda text: print(text, file=sys.stderr)) if to_stdout else print
+    peer = _peer(args)
+    presets = list(dict.fromkeys(args.preset or PRESETS))
+    records: list[dict[str, Any]] = []
+    tables: list[dict[str, Any]] = []
+    mine_all: list[dict[str, Any]] = []
+    peer_all: list[dict[str, Any]] = []
+    for preset in presets:
+        cases = [] if args.no_named else suite(preset, args.controller, quick=args.quick)
+        cases += drawn_suite(preset, args.seed, args.cases, args.controller,
+                             mismatch=not args.no_mismatch)
+        everything = cases + (with_controller(cases, peer) if peer else [])
+        progress = Progress(len(everything))
         start = time.perf_counter()
-        verdicts = run_suite(cases, workers=args.workers or default_workers())
+        try:
+            verdicts = run_suite(everything, workers=args.workers or default_workers(),
+                                 progress=progress)
+        except KeyboardInterrupt:
+            raise Interrupted("the suite was interrupted; nothing written") from None
+        finally:
+            progress.close()
         wall = time.perf_counter() - start
-        for v in verdicts:
-            v["preset"] = preset
-        out += verdicts
-        if not to_stdout:
-            print(table(summarize(verdicts), f"{args.controller} on {preset}: {len(cases)} "
-                                             f"cases in {wall:.0f} s"))
-            for v in verdicts:
-                if not v["pass"]:
-                    print(f"  fails: {v['class']}: {v['label']}: {v['why']}")
-            print()
-    write_json(args.json, out)
-    return 0
+        mine, theirs = verdicts[:len(cases)], verdicts[len(cases):]
+        mine_all += mine
+        peer_all += theirs
+        records += [_case_record(c, v) for c, v in zip(everything, verdicts, strict=True)]
+        rows = summarize(mine)
+        peer_rows = summarize(theirs) if peer else None
+        tables.append({"preset": preset, "controller": args.controller, "rows": rows,
+                       "peer": peer, "peer_rows": peer_rows,
+                       "pass_rate": pass_rate(mine),
+                       "peer_pass_rate": pass_rate(theirs) if peer else None,
+                       "wall_time_s": wall})
+        runs = len(everything)
+        say(table(rows, f"{args.controller} on {preset}: {len(cases)} cases"
+                        + (f" (and {peer})" if peer else "") + f", {runs} runs in {wall:.0f} s",
+                  args.controller, peer_rows, peer))
+        for v in mine:
+            if v["verdict"] == "fail":
+                say(f"  fails: {v['class']}: {v['label']}: {v['why']}")
+        say("")
+    total = pass_rate(mine_all)
+    rate = total["rate"]
+    ok = rate is not None and rate >= args.min_pass
+    shown_rate = "no feasible case" if rate is None else f"{100 * rate:.1f} %"
+    say(f"{args.controller}: {total['passed']}/{total['feasible']} feasible cases pass "
+        f"({shown_rate}), {total['infeasible']} infeasible"
+        + (f"; {peer}: {pass_rate(peer_all)['passed']}/{pass_rate(peer_all)['feasible']}"
+           if peer else "")
+        + f"; --min-pass {args.min_pass:g}: " + ("met" if ok else "not met (exit 1)"))
+    write_json(args.json, {
+        "controller": args.controller, "peer": peer, "presets": presets, "seed": args.seed,
+        "cases_per_class": args.cases, "mismatch": not args.no_mismatch,
+        "named": not args.no_named, "quick": args.quick, "min_pass": args.min_pass,
+        "limits": LIMITS,
+        "mismatch_ranges": {name: {"low": lo, "high": hi, "unit": "kg" if name == "payload"
+                                   else "x preset", "why": why}
+                            for name, (lo, hi, why) in MISMATCH.items()},
+        "pass_rate": total, "peer_pass_rate": pass_rate(peer_all) if peer else None,
+        "passed": ok, "tables": tables, "cases": records})
+    return 0 if ok else 1
 
 
 # --- reproduce -----------------------------------------------------------------------------
@@ -283,7 +376,9 @@ def _scenario_file_specs(args: argparse.Namespace) -> tuple[tuple[str, Any], ...
         except ScenarioError as exc:
             raise UsageError(str(exc)) from None
         preset = preset_name(args, sc)
-        spec = RunSpec(params=scenario_params(args, sc),
+        belief, belief_source = belief_from_args(args, sc)
+        spec = RunSpec(params=scenario_params(args, sc), belief=belief,
+                       belief_source=belief_source,
                        controller=default_controller(preset),
                        theta0=sc.theta0 if sc.theta0 is not None else math.radians(30.0),
                        theta_final=sc.timeline.moves[0].theta,
@@ -357,6 +452,6 @@ COMMANDS = {
                          _build_reproduce, _cmd_reproduce),
     "sweep": Command("a grid or Monte Carlo sample of runs: batched here, on processes or on "
                      "Dask", _build_sweep, _cmd_sweep),
-    "robustness": Command("the stress suite: pass rate, worst settling and deviation per class",
-                          _build_robustness, _cmd_robustness),
+    "robustness": Command("the stress suite: named and seeded cases with mismatch, pass rate "
+                          "per class beside pid", _build_robustness, _cmd_robustness),
 }
