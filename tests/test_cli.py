@@ -144,7 +144,7 @@ def test_each_controller_entry_says_what_its_controller_takes(name):
     fields = {f.name for f in dataclasses.fields(controller.config)}
     assert {"poles", "observer", "identify"} <= fields if entry.surface else not (
         {"poles", "observer", "identify"} & fields)
-    for option, value, takes in (("ei_scale", 0.95, entry.ei_scale),
+    for option, value, takes in (("ei_scale", 0.95, False),  # a belief, not an option
                                  ("spool", 1e-4, entry.spool)):
         spec = RunSpec(controller=name, options={option: value})
         if takes:
@@ -190,7 +190,7 @@ def test_a_new_controller_and_plant_are_one_registry_entry_each(capsys, monkeypa
     assert rec["params"]["plant"] == "analytic" and rec["params"]["open_loop_spool_m"] == 2e-5
     with pytest.raises(SystemExit):
         main(["simulate", "--help"])
-    assert "{backstepping,sliding-mode,open-loop,crane,step}" in capsys.readouterr().out
+    assert "{backstepping,sliding-mode,open-loop,crane,pid,step}" in capsys.readouterr().out
     assert {run.spec.plant for sc in paper_scenarios() for run in sc.runs} == {"mujoco",
                                                                              "analytic"}
 

@@ -88,7 +88,7 @@ def test_the_parsers_choices_are_the_registrys():
 
     parser = build_parser()
     controllers, plants = tuple(registry.CONTROLLERS), tuple(registry.PLANTS)
-    assert controllers == ("backstepping", "sliding-mode", "open-loop", "crane")
+    assert controllers == ("backstepping", "sliding-mode", "open-loop", "crane", "pid")
     assert plants == ("mujoco", "analytic")
     for command in ("simulate", "sweep", "bench", "robustness"):
         assert _choices(parser, command, "controller") == controllers, command

@@ -142,9 +142,6 @@ class ControllerEntry:
     needs_gravity : str
         Why its design needs gravity > 0 (empty: it does not); the CLI refuses ``gravity=0``
         for it with this reason.
-    ei_scale : bool
-        It takes the ``ei_scale`` option (the EI it believes, × the true one): the stress
-        suite's ``ei`` class runs for it (:mod:`mjflex.robustness`).
     tick_loop : bool
         Its law runs in the compiled tick loop (the controller has ``compiled_law``); the
         others run their Python tick.
@@ -161,7 +158,6 @@ class ControllerEntry:
     default_on: tuple[str, ...] = ()
     models: bool = False
     needs_gravity: str = ""
-    ei_scale: bool = False
     tick_loop: bool = False
     reports_min_move_time: bool = False
 
@@ -196,8 +192,11 @@ _CONTROLLERS: dict[str, ControllerEntry] = _by_name(
                     "the open-loop valve step of Fig. 4", spool=True, models=True,
                     tick_loop=True),
     ControllerEntry("crane", "mjflex.controllers.crane:CraneController",
-                    "the crane controller", default_on=("realistic", "mobile"), ei_scale=True,
+                    "the crane controller", default_on=("realistic", "mobile"),
                     tick_loop=True, reports_min_move_time=True),
+    ControllerEntry("pid", "mjflex.controllers.pid:PidController",
+                    "the honest peer: ramp, feed-forward, PI, pressure feedback",
+                    default_on=(), reports_min_move_time=True),
 )
 CONTROLLERS: Mapping[str, ControllerEntry] = MappingProxyType(_CONTROLLERS)
 """Every controller by name, in the order the CLI lists them (read-only)."""
