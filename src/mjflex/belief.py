@@ -55,12 +55,28 @@ class Belief:
 def default_belief(truth: Params, preset: str) -> Belief:
     """The belief of a controller on a plant built on ``preset`` with parameters ``truth``:
     the truth of every known parameter, the preset's value of every uncertain one (the payload
-    included, as the preset's nominal)."""
+    included, as the preset's nominal), but where the known configuration refuses the preset's
+    value (a pump's flow on a preset without that pump): there the truth's, source ``known``."""
     nominal = preset_params(preset).flat()
     flat = truth.flat()
     changed = {name: nominal[name] for name in UNCERTAIN if flat[name] != nominal[name]}
-    params = _built(truth, changed, "the preset's value of an uncertain parameter")
-    source = {name: ("preset" if name in UNCERTAIN else "known") for name in flat}
+    # A preset's value the crane's known configuration refuses (the pump flow of a preset
+    # without that pump, when the truth has one) is no belief a controller could hold: the
+    # value that configuration was given stands, reported as known with it.
+    fixed: set[str] = set()
+    while True:
+        try:
+            params = truth.replace(**changed)
+            break
+        except ParamError as exc:
+            if exc.name not in changed:
+                raise ParamError(f"the controller's belief (the preset's value of every "
+                                 f"uncertain parameter) is refused: {exc}", name=exc.name
+                                 ) from None
+            del changed[exc.name]
+            fixed.add(exc.name)
+    source = {name: ("preset" if name in UNCERTAIN and name not in fixed else "known")
+              for name in flat}
     return Belief(params, source)
 
 

@@ -338,9 +338,15 @@ class CraneConfig(ControllerConfig):
         The load force's slow part [Hz], which the dashpot ignores (default 0.5).
     tip_gain : float
         Root rate per tip deflection's fast part / boom length [1/s] (default 0: off).
-    ei_scale : float
-        The EI the controller believes, × the run's [-] (default 1; the stress suite's ``ei``
-        class sets it).
+    hold_enter, hold_exit : float
+        A finished move holds (valve centred, integral frozen) once |e| < ``hold_enter``
+        [rad] (default 5e-4, 0.03 deg) and the boom is still, until |e| > ``hold_exit`` [rad]
+        (default 1.4e-3, 0.08 deg); ``hold_enter`` 0: never holds.
+    hold_rate : float
+        |θ̇| under which a finished move may hold [rad/s] (default 3.5e-3, 0.2 deg/s).
+
+    The EI, β_e, flow gain, leakage and overlap it designs with are its belief's (``Setup.
+    params``, :mod:`mjflex.belief`), not options: ``--belief EI=...`` tells it another EI.
     """
 
     controller: ClassVar[str] = "crane"
@@ -360,7 +366,9 @@ class CraneConfig(ControllerConfig):
     inertia_feedforward: bool = True  # the dashpot ignores the planned acceleration's force
     load_filter_hz: float = 0.5  # Hz: the load force's slow part (what the dashpot ignores)
     tip_gain: float = 0.0  # 1/s: root rate per tip deflection's fast part / l (boom mode)
-    ei_scale: float = 1.0  # the EI the controller believes, x the run's (a stress-suite knob)
+    hold_enter: float = 5e-4  # rad: a finished move holds within this error (0.03 deg)
+    hold_exit: float = 1.4e-3  # rad: a hold controls again beyond this error (0.08 deg)
+    hold_rate: float = 3.5e-3  # rad/s: the boom still enough to hold (0.2 deg/s)
 
 
 def configure(config_type: type[C], config: C | None, options: dict[str, Any]) -> C:

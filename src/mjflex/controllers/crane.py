@@ -103,12 +103,14 @@ class MovePlan:
 
 
 def plan_move(t0: float, theta0: float, theta1: float, speed_at: Any, accel: float,
-              samples: int = 200) -> MovePlan:
+              samples: int = 200, decel: float | None = None) -> MovePlan:
     """The fastest rest-to-rest move whose rate stays under ``speed_at(θ)`` [rad/s] (the
-    speed the valve allows at each angle) and whose acceleration and deceleration stay under
-    ``accel`` [rad/s²]: a forward pass limits the speed by the acceleration from rest, a
-    backward pass by the deceleration to rest (the time-optimal profile under both limits);
-    the time at each sample follows from dt = dθ / θ̇ (mean rate over the interval)."""
+    speed the valve allows at each angle), whose acceleration stays under ``accel`` and whose
+    deceleration under ``decel`` [rad/s²] (default ``accel``): a forward pass limits the speed
+    by the acceleration from rest, a backward pass by the deceleration to rest (the
+    time-optimal profile under both limits); the time at each sample follows from dt = dθ / θ̇
+    (mean rate over the interval)."""
+    decel = accel if decel is None else decel
     dist = abs(theta1 - theta0)
     if dist == 0.0:
         z = np.zeros(2)
@@ -117,7 +119,7 @@ def plan_move(t0: float, theta0: float, theta1: float, speed_at: Any, accel: flo
     s = np.linspace(0.0, dist, samples + 1)
     cap = np.array([speed_at(theta0 + sign * x) for x in s])
     v = np.minimum(cap, np.sqrt(2.0 * accel * s))
-    v = np.minimum(v, np.sqrt(2.0 * accel * (dist - s)))
+    v = np.minimum(v, np.sqrt(2.0 * decel * (dist - s)))
     ds = np.diff(s)
     mean = 0.5 * (v[1:] + v[:-1])
     dt = np.where(mean > 0.0, ds / np.maximum(mean, 1e-12), 0.0)
@@ -193,13 +195,17 @@ CRANE_DTYPE = np.dtype([
     ("l1", "f8"),              # m, pivot to pin (Eq. 8)
     ("geometry_alpha", "f8"),  # rad, mounting angle (Eq. 8)
     ("length", "f8"),          # m, boom length
+    ("hold_enter", "f8"),      # rad, |e| under which a finished move holds (valve centred)
+    ("hold_exit", "f8"),       # rad, |e| over which a hold controls again
+    ("hold_rate", "f8"),       # rad/s, |θ̇| under which a finished move may hold
 ])
 
 # The controller's memory (CraneController.state, updated in place by the compiled law)
 CRANE_STATE = ("theta", "theta_dot", "p1", "p2", "integral", "command", "force_slow",
-               "tip_slow", "dashpot", "inertia", "plan_t0", "plan_theta0", "plan_theta1")
+               "tip_slow", "dashpot", "inertia", "plan_t0", "plan_theta0", "plan_theta1",
+               "holding")
 (_THETA, _THETA_DOT, _P1, _P2, _INTEGRAL, _COMMAND, _FORCE_SLOW, _TIP_SLOW, _DASHPOT, _INERTIA,
- _PLAN_T0, _PLAN_THETA0, _PLAN_THETA1) = range(len(CRANE_STATE))
+ _PLAN_T0, _PLAN_THETA0, _PLAN_THETA1, _HOLDING) = range(len(CRANE_STATE))
 CRANE_DIAGNOSTICS = ("theta_ref", "theta_ref_dot", "velocity_cmd", "load_force",
                      "counterbalance")
 
@@ -271,7 +277,22 @@ def crane_law(c, plan, st, t, tip_meas, diag):
              else x * (1.0 + d / edge))
     saturated = abs(x) >= spool_max
     x = max(-spool_max, min(spool_max, x))
-    if not saturated:  # anti-windup: the integral holds while the valve is at its stop
+    # step 5: the hold, on a valve with an overlap. A finished move within hold_enter of its
+    # target, the boom still, centres the valve (the overlap and the counterbalance valve hold
+    # the load: no flow to hunt with) and freezes the integral, until the error leaves
+    # hold_exit (the hysteresis: a load change, a push, the leakage's creep); jumping the
+    # overlap back and forth at rest is what hunts. A valve without one (zero lap) needs no
+    # jump and keeps its active damping: it never holds.
+    done = (d > 0.0 and c["hold_enter"] > 0.0
+            and t - st[_PLAN_T0] >= plan[0, plan.shape[1] - 1])
+    if st[_HOLDING] != 0.0:
+        if abs(e) > c["hold_exit"] or not done:
+            st[_HOLDING] = 0.0
+    elif done and abs(e) < c["hold_enter"] and abs(st[_THETA_DOT]) < c["hold_rate"]:
+        st[_HOLDING] = 1.0
+    if st[_HOLDING] != 0.0:
+        x = 0.0
+    elif not saturated:  # anti-windup: the integral holds while the valve is at its stop
         st[_INTEGRAL] += e * c["dt"]
     st[_COMMAND] += c["k_cmd"] * (x - st[_COMMAND])
     diag[0], diag[1], diag[2], diag[3], diag[4] = theta_r, theta_r_dot, velocity, force, cb
@@ -365,7 +386,9 @@ class CraneController:
             "counterbalance": float(bool(h.counterbalance)),
             "cb_pressure": h.counterbalance_pressure,
             "cb_pilot_ratio": h.counterbalance_pilot_ratio, "cb_band": h.counterbalance_band,
-            "l0": g.l0, "l1": g.l1, "geometry_alpha": g.alpha, "length": p.boom.length})
+            "l0": g.l0, "l1": g.l1, "geometry_alpha": g.alpha, "length": p.boom.length,
+            "hold_enter": cfg.hold_enter, "hold_exit": cfg.hold_exit,
+            "hold_rate": cfg.hold_rate})
         st = self.state = np.zeros(len(CRANE_STATE))
         st[_THETA], st[_P1], st[_P2] = theta, p1, p2
         # the command starts where the law holds the boom at rest (the leakage null of the
@@ -421,7 +444,7 @@ class CraneController:
                    p2: float) -> MovePlan:
         cfg, h, b = self.config, self.hyd, self.params.boom
         payload = self._payload_estimate(theta, p1, p2)
-        omega = exact_frequency(b.length, b.mass, b.EI * cfg.ei_scale, payload)
+        omega = exact_frequency(b.length, b.mass, b.EI, payload)
         ramp = max(cfg.min_ramp, cfg.ramp_periods * 2.0 * math.pi / omega)
         extend = target > theta
         gain = h.flow_gain * (h.spool_max - h.valve_deadband)
