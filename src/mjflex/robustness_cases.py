@@ -315,16 +315,24 @@ def _d_sequence(rng: np.random.Generator, s: _Stroke, m: float):
     return f"{text} deg", a, moves, (), round(at + 6.0, 9)
 
 
+def _event_task(rng: np.random.Generator, s: _Stroke, hold: bool
+                ) -> tuple[float, float, float, str]:
+    """Start [deg], target [deg], the event's time [s] and the label's head of an event case:
+    a hold anywhere in the stroke (the event at 1-3 s) or a move of 10 deg or more (at
+    0.2-1.2 s)."""
+    if hold:
+        a = b = s.angle(rng)
+        at = s.time(rng, 1.0, 3.0)
+    else:
+        a, b = s.move(rng, 10.0)
+        at = s.time(rng, 0.2, 1.2)
+    return a, b, at, (f"hold {a:.2f} deg" if hold else f"{a:.2f} -> {b:.2f} deg")
+
+
 def _d_load(hold: bool):
     def draw(rng: np.random.Generator, s: _Stroke, m: float):
-        if hold:
-            a = b = s.angle(rng)
-            at = s.time(rng, 1.0, 3.0)
-        else:
-            a, b = s.move(rng, 10.0)
-            at = s.time(rng, 0.2, 1.2)
+        a, b, at, where = _event_task(rng, s, hold)
         m1 = _new_payload(rng, m)
-        where = f"hold {a:.2f} deg" if hold else f"{a:.2f} -> {b:.2f} deg"
         return (f"{where}, payload {m:g} -> {m1:g} kg at {_fmt_t(at)} s", a, [(0.0, b)],
                 (PayloadChange(at, m1),), round(at + 4.0, 9) if hold else 8.0)
     return draw
@@ -332,14 +340,8 @@ def _d_load(hold: bool):
 
 def _d_force(hold: bool, pulse: bool):
     def draw(rng: np.random.Generator, s: _Stroke, m: float):
-        if hold:
-            a = b = s.angle(rng)
-            at = s.time(rng, 1.0, 3.0)
-        else:
-            a, b = s.move(rng, 10.0)
-            at = s.time(rng, 0.2, 1.2)
+        a, b, at, where = _event_task(rng, s, hold)
         fx, fz, dur = _force(rng, pulse)
-        where = f"hold {a:.2f} deg" if hold else f"{a:.2f} -> {b:.2f} deg"
         return (f"{where}, {_force_label(fx, fz, dur, at)}", a, [(0.0, b)],
                 (TipForce(at, fx, fz, dur),), round(at + 4.0, 9) if hold else 8.0)
     return draw

@@ -182,16 +182,27 @@ def scenario_params(args: argparse.Namespace, scenario: Any) -> Params:
         raise UsageError(f"scenario: {exc}") from None
     if scenario is None or not scenario.overrides:
         return base
-    items = []
-    for name, value in scenario.overrides.items():
-        if not isinstance(value, (bool, int, float, str)):
-            raise UsageError(f"scenario [set]: {shown(name)[1:-1]} must be a number, a string "
-                             f"or a boolean, got {shown(value)}")
-        items.append(f"{name}={str(value).lower() if isinstance(value, bool) else value}")
+    overrides = _table_values(scenario.overrides, "set")
     try:
-        return base.replace(**parse_assignments(items))
+        return base.replace(**overrides)
     except ParamError as exc:
         raise UsageError(f"scenario [set]: {exc}") from None
+
+
+def _table_values(table: dict[str, Any], name: str) -> dict[str, Any]:
+    """A scenario table's (``[set]``, ``[belief]``) values, typed as ``--set`` types them; a
+    value that is not a number, string or boolean, an unknown name or a bad value raises
+    :class:`UsageError` naming the table."""
+    items = []
+    for key, value in table.items():
+        if not isinstance(value, (bool, int, float, str)):
+            raise UsageError(f"scenario [{name}]: {shown(key)[1:-1]} must be a number, a string "
+                             f"or a boolean, got {shown(value)}")
+        items.append(f"{key}={str(value).lower() if isinstance(value, bool) else value}")
+    try:
+        return parse_assignments(items)
+    except ParamError as exc:
+        raise UsageError(f"scenario [{name}]: {exc}") from None
 
 
 def belief_from_args(args: argparse.Namespace, scenario: Any
@@ -224,16 +235,7 @@ def belief_from_args(args: argparse.Namespace, scenario: Any
             values.update(told)
             sources.update(dict.fromkeys(told, "file"))
         if scenario is not None and scenario.belief:
-            items = []
-            for name, value in scenario.belief.items():
-                if not isinstance(value, (bool, int, float, str)):
-                    raise UsageError(f"scenario [belief]: {shown(name)[1:-1]} must be a number, "
-                                     f"a string or a boolean, got {shown(value)}")
-                items.append(f"{name}={str(value).lower() if isinstance(value, bool) else value}")
-            try:
-                told = parse_assignments(items)
-            except ParamError as exc:
-                raise UsageError(f"scenario [belief]: {exc}") from None
+            told = _table_values(scenario.belief, "belief")
             values.update(told)
             sources.update(dict.fromkeys(told, "scenario"))
         items = getattr(args, "belief", None) or []
