@@ -204,3 +204,25 @@ def test_hunting_is_counted_from_settling_and_not_after_events():
     never = {"start_s": 0.0, "settling_time_s": None}
     segment_holding([never], t, command, tip, 1e-3, events=[])
     assert never["hunting_swings_per_s"] is None
+
+
+def test_every_segment_carries_its_own_fully_open_move_time():
+    # DESIGN: segments[*].min_move_time_s, from rest at the previous target with the payload
+    # then in force; the first is the run's own
+    from mjflex.move_time import fully_open_move_time
+    from mjflex.presets import preset_params
+    from mjflex.simulate import RunSpec, run
+    from mjflex.timeline import Move, PayloadChange, Timeline
+
+    p = preset_params("realistic")
+    timeline = Timeline((Move(0.0, math.radians(40)), Move(1.5, math.radians(35))),
+                        (PayloadChange(1.0, 100.0),))
+    spec = RunSpec(params=p, controller="crane", theta0=math.radians(30),
+                   theta_final=math.radians(40), duration=3.0, timeline=timeline,
+                   preset="realistic")
+    m = run(spec).metrics
+    first, second = (s["min_move_time_s"] for s in m["segments"])
+    assert first == m["min_move_time_s"]
+    assert second == fully_open_move_time(p.replace(payload=100.0), "mujoco",
+                                          math.radians(40), math.radians(35), 3.0)
+    assert second != fully_open_move_time(p, "mujoco", math.radians(40), math.radians(35), 3.0)

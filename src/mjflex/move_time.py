@@ -13,12 +13,13 @@ import functools
 import math
 import warnings
 from pathlib import Path
+from typing import Any
 
 from mjflex.params import Params
 from mjflex.plants import make_plant
 from mjflex.registry import CONTROLLERS
 
-__all__ = ["fully_open_move_time", "wants_min_move_time"]
+__all__ = ["fully_open_move_time", "wants_min_move_time", "segment_move_times"]
 
 
 def fully_open_move_time(params: Params | None, plant: str, theta0: float, target: float,
@@ -135,3 +136,49 @@ def wants_min_move_time(controller: str, preset: str) -> bool:
     from mjflex.presets import CRANE_PRESETS
 
     return (entry is not None and entry.reports_min_move_time) or preset in CRANE_PRESETS
+
+
+def segment_move_times(spec: Any) -> list[float | None]:
+    """Each segment's ``min_move_time_s`` [s]: the fully open valve's time from rest at the
+    previous target (``theta0`` for the first) to its target, with the payload then in force
+    (the run's, changed by every payload event at or before the segment's start), on the run's
+    plant and truth, within the run's duration (:func:`mjflex.move_time.fully_open_move_time`,
+    cached per parameter set and move). 0.0 for a hold; None where the valve never gets there.
+
+    Parameters
+    ----------
+    spec : mjflex.simulate.RunSpec
+        The run.
+
+    Returns
+    -------
+    list of float or None
+        One per move of ``spec.moves()``.
+    """
+    with warnings.catch_warnings():  # a failed side run is a null, said by the verdict
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return _segment_move_times(spec)
+
+
+def _segment_move_times(spec: Any) -> list[float | None]:
+    """:func:`segment_move_times` without its warnings filter (not thread-safe: the caller
+    sets one around every thread)."""
+    timeline = spec.moves()
+    from mjflex.timeline import PayloadChange
+
+    changes = [e for e in timeline.events if isinstance(e, PayloadChange)]
+    out: list[float | None] = []
+    prev = spec.theta0
+    for move in timeline.moves:
+        if move.theta == prev:
+            out.append(0.0)
+            continue
+        payload = spec.params.boom.payload
+        for e in changes:
+            if e.at <= move.at + 1e-12:
+                payload = e.payload
+        params = (spec.params if payload == spec.params.boom.payload
+                  else spec.params.replace(payload=payload))
+        out.append(fully_open_move_time(params, spec.plant, prev, move.theta, spec.duration))
+        prev = move.theta
+    return out

@@ -56,6 +56,7 @@ import warnings
 from collections.abc import Callable
 from typing import Any
 
+from mjflex.move_time import _segment_move_times, segment_move_times
 from mjflex.robustness_cases import (
     CLASSES,
     DRAWN_CLASSES,
@@ -67,7 +68,6 @@ from mjflex.robustness_cases import (
 from mjflex.robustness_mismatch import MISMATCH, draw_truth
 from mjflex.robustness_report import pass_rate, summarize, table
 from mjflex.simulate import RunResult, RunSpec
-from mjflex.timeline import PayloadChange
 
 __all__ = ["Case", "LIMITS", "CLASSES", "DRAWN_CLASSES", "MISMATCH", "suite", "drawn_suite",
            "draw_truth", "judge", "segment_move_times", "run_suite", "summarize", "table",
@@ -82,52 +82,6 @@ LIMITS = {
     "vibration_m": 0.005,  # residual tip vibration, peak to peak
     "hunting_per_s": 1.0,  # swings of the spool command while holding
 }
-
-
-def segment_move_times(spec: RunSpec) -> list[float | None]:
-    """Each segment's ``min_move_time_s`` [s]: the fully open valve's time from rest at the
-    previous target (``theta0`` for the first) to its target, with the payload then in force
-    (the run's, changed by every payload event at or before the segment's start), on the run's
-    plant and truth, within the run's duration (:func:`mjflex.move_time.fully_open_move_time`,
-    cached per parameter set and move). 0.0 for a hold; None where the valve never gets there.
-
-    Parameters
-    ----------
-    spec : RunSpec
-        The run.
-
-    Returns
-    -------
-    list of float or None
-        One per move of ``spec.moves()``.
-    """
-    with warnings.catch_warnings():  # a failed side run is a null, said by the verdict
-        warnings.simplefilter("ignore", RuntimeWarning)
-        return _segment_move_times(spec)
-
-
-def _segment_move_times(spec: RunSpec) -> list[float | None]:
-    """:func:`segment_move_times` without its warnings filter (not thread-safe: the caller
-    sets one around every thread)."""
-    from mjflex.move_time import fully_open_move_time
-
-    timeline = spec.moves()
-    changes = [e for e in timeline.events if isinstance(e, PayloadChange)]
-    out: list[float | None] = []
-    prev = spec.theta0
-    for move in timeline.moves:
-        if move.theta == prev:
-            out.append(0.0)
-            continue
-        payload = spec.params.boom.payload
-        for e in changes:
-            if e.at <= move.at + 1e-12:
-                payload = e.payload
-        params = (spec.params if payload == spec.params.boom.payload
-                  else spec.params.replace(payload=payload))
-        out.append(fully_open_move_time(params, spec.plant, prev, move.theta, spec.duration))
-        prev = move.theta
-    return out
 
 
 def _guarded_move_times(spec: RunSpec) -> list[float | None] | None:

@@ -21,7 +21,7 @@ from mjflex.controllers.surface import check_poles
 from mjflex.errors import ParameterError
 from mjflex.hydraulics import CylinderGeometry
 from mjflex.metrics import compute_metrics
-from mjflex.move_time import fully_open_move_time, wants_min_move_time
+from mjflex.move_time import _segment_move_times, fully_open_move_time, wants_min_move_time
 from mjflex.params import Params
 from mjflex.plants import check_in_stroke, make_plant
 from mjflex.registry import CONTROLLERS, PLANTS, controller_entry, plant_entry
@@ -306,10 +306,16 @@ def _task(spec: RunSpec) -> RolloutTask:
 
 def _metrics(spec: RunSpec, traj: Trajectory) -> dict[str, Any]:
     metrics = compute_metrics(traj)
+    timed = wants_min_move_time(spec.controller, spec.preset)
     metrics["min_move_time_s"] = (
         fully_open_move_time(spec.params, spec.plant, spec.theta0, spec.theta_final,
-                             spec.duration)
-        if wants_min_move_time(spec.controller, spec.preset) else None)
+                             spec.duration) if timed else None)
+    # each segment's own (DESIGN: from rest at the previous target, the payload then in force;
+    # the first is the run's, from the same cache)
+    # (unfiltered, as the run's own: a warnings filter is not thread-safe under run_batch)
+    times = _segment_move_times(spec) if timed else [None] * len(metrics["segments"])
+    for seg, t_min in zip(metrics["segments"], times, strict=False):
+        seg["min_move_time_s"] = t_min
     return metrics
 
 
