@@ -155,7 +155,7 @@ def test_the_cli_tells_the_belief_in_its_order_file_scenario_then_flag(tmp_path,
     (["--belief", "beta_e"], "NAME=VALUE"),
     (["--belief", "bet_e=1e9"], "did you mean 'beta_e'"),
     (["--belief", "beta_e=-1"], "beta_e must be >="),
-    (["--belief-file", "/nonexistent/b.json"], "cannot read it"),
+    (["--belief-file", "/nonexistent/b.json"], "no such file"),
 ])
 def test_a_bad_belief_is_refused_with_exit_2_naming_it(argv, words, capsys):
     assert main(["simulate", "--plant", "analytic", "--duration", "0.05", *argv]) == 2
@@ -165,7 +165,8 @@ def test_a_bad_belief_is_refused_with_exit_2_naming_it(argv, words, capsys):
 @pytest.mark.parametrize("text, words", [
     ("not json", "not a JSON file"),
     ('{"params": {}}', "no 'belief' object"),
-    ('{"belief": {"beta_e": "x"}}', "beta_e must be a float"),
+    ('{"belief": {"beta_e": "x"}}', "beta_e must be a number"),
+    ('{"belief": {"beta_e": true}}', "beta_e must be a number"),
     ('{"belief": {"nope": 1}}', "unknown parameter"),
 ])
 def test_a_bad_belief_file_names_the_file_and_the_entry(tmp_path, text, words):
@@ -173,3 +174,33 @@ def test_a_bad_belief_file_names_the_file_and_the_entry(tmp_path, text, words):
     path.write_text(text)
     with pytest.raises(ParameterError, match=words):
         read_belief_file(path)
+
+
+def test_a_belief_file_tells_the_uncertain_values_only(tmp_path):
+    # a run's JSON holds every parameter: the known ones are the crane as built (the truth's)
+    # and the run's own settings (its control rate, its step), which no file overrides
+    path = tmp_path / "b.json"
+    path.write_text(json.dumps({"belief": {"beta_e": 1.1e9, "control_rate": 500.0,
+                                           "area_bore": 1e-3}}))
+    assert read_belief_file(path) == {"beta_e": 1.1e9}
+
+
+@pytest.mark.parametrize("name", ["control_rate", "timestep", "seed", "sensor_noise"])
+def test_a_run_setting_is_no_belief(name, capsys):
+    assert main(["simulate", "--plant", "analytic", "--duration", "0.05",
+                 "--belief", f"{name}=1"]) == 2
+    assert "is a setting of the run" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("path", ["/dev/zero", "/"])
+def test_a_belief_file_that_is_not_a_regular_file_is_refused_at_once(path):
+    with pytest.raises(ParameterError, match="not a regular file"):
+        read_belief_file(path)
+
+
+@pytest.mark.parametrize("table", ["belief = 5", "set = 5", "belief = true"])
+def test_a_scenario_table_that_is_not_a_table_is_refused(tmp_path, table, capsys):
+    (tmp_path / "s.toml").write_text(f"{table}\n[[moves]]\nat = 0.0\ntheta = 35.0\n")
+    assert main(["simulate", "--plant", "analytic", "--duration", "0.05", "--scenario",
+                 str(tmp_path / "s.toml")]) == 2
+    assert "must be a table" in capsys.readouterr().err

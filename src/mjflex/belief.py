@@ -33,7 +33,8 @@ from mjflex.errors import ParameterError
 from mjflex.params import UNCERTAIN, ParamError, Params, check_value
 from mjflex.presets import preset_params
 
-__all__ = ["Belief", "SOURCES", "default_belief", "believe", "read_belief_file"]
+__all__ = ["Belief", "SOURCES", "default_belief", "believe", "read_belief_file",
+           "check_believable", "MAX_BELIEF_FILE_BYTES"]
 
 # Where a believed value comes from, in the order they apply (a later one wins).
 SOURCES = ("preset", "known", "file", "scenario", "--belief")
@@ -91,6 +92,7 @@ def believe(belief: Belief, overrides: dict[str, Any], source: str | dict[str, s
         told = sources.get(name, "--belief")
         if told not in SOURCES:
             raise ValueError(f"belief source must be one of {', '.join(SOURCES)}, got {told!r}")
+        check_believable(name, f"belief ({told})")
         try:
             check_value(name, value)
         except ParamError as exc:
@@ -108,36 +110,65 @@ def _built(base: Params, changes: dict[str, Any], why: str) -> Params:
                          f"accept: {exc}", name=exc.name) from None
 
 
+def check_believable(name: str, where: str) -> None:
+    """Refuse telling a controller ``name`` when it is one of the run's own settings (the
+    control rate it runs at, the physics step, the sensors' class and seed: ``sim``
+    parameters), which the controller is given as they are, not believed."""
+    group, _ = Params.field_info(name)
+    if group == "sim":
+        raise ParamError(f"{where}: {name} is a setting of the run (the controller runs with "
+                         "it as set), not a belief; --set it", name=name)
+
+
+# A belief file is a run's JSON (tens of kB) or mjflex identify's: read at most this much.
+MAX_BELIEF_FILE_BYTES = 16 * 2**20
+
+
 def read_belief_file(path: str | Path) -> dict[str, Any]:
     """The ``belief`` table of a JSON file (a run's ``--json`` output, or ``mjflex identify``'s):
-    name -> value. A file that cannot be read, is not JSON or has no ``belief`` object of
-    parameter names raises :class:`~mjflex.errors.ParameterError` naming the file."""
+    name -> value, its uncertain parameters only (:data:`mjflex.params.UNCERTAIN`: what such a
+    file has to tell; the known ones are the crane's, as built). A file that is not a regular
+    file, is larger than :data:`MAX_BELIEF_FILE_BYTES`, cannot be read, is not JSON or has no
+    ``belief`` object of parameter names raises :class:`~mjflex.errors.ParameterError` naming
+    the file."""
     path = Path(path)
+    where = f"--belief-file {path}"
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
+        if not path.exists():
+            raise ParameterError(f"{where}: no such file")
+        if not path.is_file():
+            raise ParameterError(f"{where}: not a regular file (a run's --json output is one)")
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_BELIEF_FILE_BYTES + 1)
     except OSError as exc:
-        raise ParameterError(f"--belief-file {path}: cannot read it ({exc.strerror or exc})"
-                             ) from None
+        raise ParameterError(f"{where}: cannot read it ({exc.strerror or exc})") from None
+    if len(raw) > MAX_BELIEF_FILE_BYTES:
+        raise ParameterError(f"{where}: larger than {MAX_BELIEF_FILE_BYTES // 2**20} MiB (a "
+                             "run's JSON is tens of kB)")
+    try:
+        doc = json.loads(raw.decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ParameterError(f"--belief-file {path}: not a JSON file ({exc})") from None
+        raise ParameterError(f"{where}: not a JSON file ({exc})") from None
     table = doc.get("belief") if isinstance(doc, dict) else None
     if not isinstance(table, dict):
-        raise ParameterError(f"--belief-file {path}: no 'belief' object (a run's --json output "
-                             "or mjflex identify's has one)")
+        raise ParameterError(f"{where}: no 'belief' object (a run's --json output or mjflex "
+                             "identify's has one)")
     out: dict[str, Any] = {}
+    kinds = {float: "a number", int: "an integer", bool: "true or false", str: "a string"}
     for name, value in table.items():
         try:
             _, f = Params.field_info(name)
         except ParamError as exc:
-            raise ParamError(f"--belief-file {path}: {exc}", name=name) from None
+            raise ParamError(f"{where}: {exc}", name=name) from None
+        if name not in UNCERTAIN:
+            continue  # the crane as built: the truth's (and the run's own settings)
         kind = type(f.default)
         if kind is float and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
-        if kind is float and value is None:  # JSON has no inf / nan: a run writes null
-            raise ParamError(f"--belief-file {path}: {name} is null", name=name)
-        if not isinstance(value, kind) or (kind is float and not math.isfinite(value)
-                                            and not math.isinf(value)):
-            raise ParamError(f"--belief-file {path}: {name} must be a {kind.__name__}, got "
+        if not isinstance(value, kind) or isinstance(value, bool) != (kind is bool):
+            raise ParamError(f"{where}: {name} must be {kinds.get(kind, kind.__name__)}, got "
                              f"{value!r}", name=name)
+        if kind is float and not math.isfinite(value):
+            raise ParamError(f"{where}: {name} must be finite, got {value!r}", name=name)
         out[name] = value
     return out

@@ -200,6 +200,12 @@ def _table(where: str, value: Any, keys: tuple[str, ...]) -> dict[str, Any]:
     return value
 
 
+def _names_table(where: str, value: Any) -> dict[str, Any]:
+    """A table of parameter names (``[set]``, ``[belief]``: the names are checked later, as
+    ``--set``'s are)."""
+    return _table(where, value, tuple(value) if isinstance(value, dict) else ())
+
+
 def _list(where: str, value: Any, cap: int) -> list[Any]:
     if not isinstance(value, list):
         raise ScenarioError(f"{where} must be an array of tables ([[{where}]]), got "
@@ -256,8 +262,8 @@ def parse_scenario(data: dict[str, Any]) -> Scenario:
             duration = (None if "duration" not in item else
                         _number(f"{where}.duration", item["duration"], low=0.0, strict=True))
             events.append(TipForce(at, fx, fz, duration))
-    overrides = _table("set", data.get("set", {}), tuple(data.get("set", {})))
-    belief = _table("belief", data.get("belief", {}), tuple(data.get("belief", {})))
+    overrides = _names_table("set", data.get("set", {}))
+    belief = _names_table("belief", data.get("belief", {}))
     preset = data.get("preset")
     if preset is not None:
         from mjflex.presets import PRESETS

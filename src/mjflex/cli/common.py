@@ -242,7 +242,9 @@ def belief_from_args(args: argparse.Namespace, scenario: Any
         try:
             told = parse_assignments(items)
         except ParamError as exc:
-            raise UsageError(str(exc).replace("--set", "--belief")) from None
+            text = str(exc).replace("--set", "--belief")
+            raise UsageError(text if text.startswith("--belief") else f"--belief: {text}"
+                             ) from None
         values.update(told)
         sources.update(dict.fromkeys(told, "--belief"))
     except UsageError:
