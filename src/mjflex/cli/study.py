@@ -323,7 +323,7 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
                   args.controller, peer_rows, peer))
         for v in mine:
             if v["verdict"] == "fail":
-                say(f"  fails: {v['class']}: {v['label']}: {v['why']}")
+                say(f"  {args.controller} fails: {v['class']}: {v['label']}: {v['why']}")
         say("")
     total = pass_rate(mine_all)
     rate = total["rate"]
