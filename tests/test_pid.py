@@ -125,7 +125,7 @@ def test_the_steady_valve_inverse_inverts_the_valves_steady_speed(preset, veloci
     # through realistic's counterbalance valve, the solved rod pressure must balance both
     # lands: A_rod v = k_q x √(P_s − P2) and A_bore v = c k_q r x √P1, c the valve's opening
     # (relief.counterbalance_factor), P1 A_bore − P2 A_rod = F
-    from mjflex.controllers.pid import _lowering_rod_pressure
+    from mjflex.controllers.valve_inverse import _lowering_rod_pressure
     from mjflex.hydraulics.relief import counterbalance_factor
 
     hyd = preset_params(preset).replace(leakage=0.0).hydraulics
