@@ -106,7 +106,8 @@ def test_judge_reports_the_move_time_it_judged_against_and_no_deviation_unsettle
 
     case = suite("paper")[0]
     segment = {"step_deg": 30.0, "settling_time_s": None, "max_deviation_deg": None,
-               "final_error_deg": -3.0, "band_deg": 0.6}
+               "final_error_deg": -3.0, "band_deg": 0.6, "pass_settling_time_s": None,
+               "pass_band_deg": 0.6, "pass_overshoot_deg": 0.0}
     metrics = {"end_stop_time_s": 0.0, "status": "not_settled", "final_error_deg": -3.0,
                "min_move_time_s": None, "segments": [segment],
                "significant_spool_cmd_reversals_per_s": 0.0, "spool_cmd_reversals_per_s": 0.0}

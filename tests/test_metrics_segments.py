@@ -182,13 +182,13 @@ def test_hunting_is_counted_from_settling_and_not_after_events():
     # a 2 Hz square wave of ±0.12 mm from 2 s, its edges between samples
     command = np.where(t >= 2.0, 0.12e-3 * np.sign(np.sin(2 * np.pi * 2 * t + 0.3)), 0.0)
     tip = 1e-3 * np.sin(2 * np.pi * 3 * t)
-    seg = {"start_s": 0.0, "settling_time_s": 1.0}
+    seg = {"start_s": 0.0, "settling_time_s": 1.0, "pass_settling_time_s": 1.0}
     segment_holding([seg], t, command, tip, 1e-3, events=[])
     # 2 Hz square wave of ±0.12 mm (above 5 % of 2 mm) from 2 s: 4 swings a second over the 8 of
     # the 9 s counted
     assert seg["hunting_swings_per_s"] == pytest.approx(4 * 8 / 9, rel=0.02)
     assert seg["residual_tip_vibration_m"] == pytest.approx(2e-3, rel=1e-3)
-    quiet = {"start_s": 0.0, "settling_time_s": 1.0}
+    quiet = {"start_s": 0.0, "settling_time_s": 1.0, "pass_settling_time_s": 1.0}
     segment_holding([quiet], t, command, tip, 1e-3, events=[2.0, 5.0])
     # what is left: [1, 2) (no swing), [3.5, 5) and [6.5, 10); in each piece the first edge
     # sets the direction and every later edge is a swing
@@ -201,7 +201,7 @@ def test_hunting_is_counted_from_settling_and_not_after_events():
         span += b - a - 1e-3
     assert quiet["hunting_swings_per_s"] == pytest.approx(swings / span, rel=1e-3)
     assert quiet["hunting_swings_per_s"] < seg["hunting_swings_per_s"]
-    never = {"start_s": 0.0, "settling_time_s": None}
+    never = {"start_s": 0.0, "settling_time_s": None, "pass_settling_time_s": None}
     segment_holding([never], t, command, tip, 1e-3, events=[])
     assert never["hunting_swings_per_s"] is None
 

@@ -138,7 +138,7 @@ def segment_holding(segments: list[dict[str, Any]], t: np.ndarray, command: np.n
     peak-to-peak of the ``tip`` deflection over the segment's last ``window`` seconds, or over
     the ``window`` seconds after it settled when the next move comes sooner than that (DESIGN
     "Honest robustness"). The settling is the segment's ``pass_settling_time_s`` (the pass
-    band's) where it has one, else its ``settling_time_s``.
+    band's).
     """
     threshold = HUNT_FRACTION * 2.0 * spool_max
     for i, seg in enumerate(segments):
@@ -151,7 +151,7 @@ def segment_holding(segments: list[dict[str, Any]], t: np.ndarray, command: np.n
         seg["hunting_swings_per_s"] = None
         if ts.size == 0:
             continue
-        settle = seg.get("pass_settling_time_s", seg["settling_time_s"])
+        settle = seg["pass_settling_time_s"]
         settled_at = None if settle is None else start + settle
         if not last and settled_at is not None and end - settled_at < window:
             vib = (t >= settled_at - 1e-12) & (t < settled_at + window - 1e-12)

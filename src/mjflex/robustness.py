@@ -226,15 +226,15 @@ def _judge_segment(i: int, seg: dict[str, Any], moves: tuple, t_min: float | Non
     limit = _limit(0.0 if step == 0.0 else t_min, preset) if t_min is not None else None
     kind = ("hold" if step == 0.0 else
             "cut short" if limit is not None and length < limit else "move")
-    settle = seg.get("pass_settling_time_s", seg.get("settling_time_s"))
+    settle = seg["pass_settling_time_s"]
     row: dict[str, Any] = {"kind": kind, "min_move_time_s": t_min, "limit_s": limit,
                            "settling_time_s": settle, "final_error_deg": None,
                            "vibration_m": None, "hunting_per_s": None, "recovery_s": [],
                            "ratio": None}
-    band = seg.get("pass_band_deg", seg.get("band_deg"))
+    band = seg["pass_band_deg"]
     if kind == "cut short":
-        over = seg.get("pass_overshoot_deg", seg.get("overshoot_pct", 0.0) / 100.0 * abs(step))
-        if band is not None and over > band:
+        over = seg["pass_overshoot_deg"]
+        if over > band:
             why.append(f"segment {i} (cut short) overshoots {over:.2f} deg > its band "
                        f"{band:.2f} deg")
         return row
