@@ -362,6 +362,31 @@ def test_min_pass_sets_the_exit_status(analytic_suite, capsys):
     assert "backstepping: 2/2 feasible cases pass (100 %), 0 infeasible" in out.out
 
 
+def test_an_interrupt_keeps_the_presets_that_finished(analytic_suite, monkeypatch, capsys,
+                                                     tmp_path):
+    # Ctrl-C while the second preset runs: the first one's cases are written, marked
+    # incomplete, and the command ends with the interrupt's status and one line
+    real = rb.run_suite
+    calls = []
+
+    def interrupted_second(cases, *args, **kwargs):
+        calls.append(len(cases))
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(cases, *args, **kwargs)
+
+    monkeypatch.setattr(rb, "run_suite", interrupted_second)
+    out = tmp_path / "suite.json"
+    code = main(["robustness", "--preset", "paper", "--preset", "realistic", "--no-named",
+                 "--no-peer", "--cases", "1", "--controller", "backstepping", "--json",
+                 str(out)])
+    err = capsys.readouterr().err
+    assert code == 130 and "interrupted on realistic" in err and "complete: false" in err
+    data = json.loads(out.read_text())
+    assert data["complete"] is False and data["passed"] is False
+    assert data["presets"] == ["paper"] and {c["preset"] for c in data["cases"]} == {"paper"}
+
+
 @pytest.mark.parametrize("argv, message", [
     (["--min-pass", "1.5"], "--min-pass must be a fraction within [0, 1], got 1.5"),
     (["--min-pass", "-0.1"], "--min-pass must be a fraction within [0, 1]"),

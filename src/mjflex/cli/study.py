@@ -267,8 +267,6 @@ def _case_record(case: Any, verdict: dict[str, Any]) -> dict[str, Any]:
 def _cmd_robustness(args: argparse.Namespace) -> int:
     from mjflex.presets import PRESETS
     from mjflex.robustness import (
-        LIMITS,
-        MISMATCH,
         drawn_suite,
         pass_rate,
         run_suite,
@@ -302,7 +300,15 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
             verdicts = run_suite(everything, workers=args.workers or default_workers(),
                                  progress=progress)
         except KeyboardInterrupt:
-            raise Interrupted("the suite was interrupted; nothing written") from None
+            done = [t["preset"] for t in tables]
+            if not done or args.json is None:
+                raise Interrupted(f"the suite was interrupted on {preset}; nothing written"
+                                  ) from None
+            write_json(args.json, _suite_record(args, peer, done, tables, records,
+                                                mine_all, peer_all, complete=False))
+            raise Interrupted(f"the suite was interrupted on {preset}; the finished "
+                              f"presets ({', '.join(done)}) are in {args.json} "
+                              "(complete: false)") from None
         finally:
             progress.close()
         wall = time.perf_counter() - start
@@ -334,17 +340,32 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
         + (f"; {peer}: {pass_rate(peer_all)['passed']}/{pass_rate(peer_all)['feasible']}"
            if peer else "")
         + f"; --min-pass {args.min_pass:g}: " + ("met" if ok else "not met (exit 1)"))
-    write_json(args.json, {
+    write_json(args.json, _suite_record(args, peer, presets, tables, records, mine_all,
+                                        peer_all, complete=True))
+    return 0 if ok else 1
+
+
+def _suite_record(args: argparse.Namespace, peer: str | None, presets: list[str],
+                  tables: list[dict[str, Any]], records: list[dict[str, Any]],
+                  mine: list[dict[str, Any]], theirs: list[dict[str, Any]], *,
+                  complete: bool) -> dict[str, Any]:
+    """``robustness --json``'s object over the ``presets`` run (``complete`` false: an
+    interrupt stopped the suite after them; ``passed`` is then false)."""
+    from mjflex.robustness import LIMITS, MISMATCH, pass_rate
+
+    total = pass_rate(mine)
+    rate = total["rate"]
+    return {
         "controller": args.controller, "peer": peer, "presets": presets, "seed": args.seed,
         "cases_per_class": args.cases, "mismatch": not args.no_mismatch,
         "named": not args.no_named, "quick": args.quick, "min_pass": args.min_pass,
-        "limits": LIMITS,
+        "complete": complete, "limits": LIMITS,
         "mismatch_ranges": {name: {"low": lo, "high": hi, "unit": "kg" if name == "payload"
                                    else "x preset", "why": why}
                             for name, (lo, hi, why) in MISMATCH.items()},
-        "pass_rate": total, "peer_pass_rate": pass_rate(peer_all) if peer else None,
-        "passed": ok, "tables": tables, "cases": records})
-    return 0 if ok else 1
+        "pass_rate": total, "peer_pass_rate": pass_rate(theirs) if peer else None,
+        "passed": complete and rate is not None and rate >= args.min_pass,
+        "tables": tables, "cases": records}
 
 
 # --- reproduce -----------------------------------------------------------------------------
