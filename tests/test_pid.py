@@ -7,12 +7,12 @@ import math
 import pytest
 
 from mjflex.controllers.base import Setup
+from mjflex.controllers.estimation import payload_from_pressures
 from mjflex.controllers.pid import (
     PidConfig,
     PidController,
     design_gains,
     max_piston_speed,
-    payload_from_pressures,
     spool_for_speed,
 )
 from mjflex.hydraulics.sizing import luff_velocity

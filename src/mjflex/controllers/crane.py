@@ -58,7 +58,12 @@ from mjflex._records import pack
 from mjflex.beam import exact_frequency
 from mjflex.controllers.base import LAW_CRANE, LawPack, Setup
 from mjflex.controllers.config import CraneConfig, configure
-from mjflex.hydraulics.geometry import CylinderGeometry, cylinder_length_derivatives
+from mjflex.controllers.estimation import payload_from_pressures
+from mjflex.hydraulics.geometry import (
+    CylinderGeometry,
+    cylinder_length_derivatives,
+    oil_column_stiffness,
+)
 from mjflex.hydraulics.relief import counterbalance_factor
 from mjflex.hydraulics.sizing import luff_velocity
 from mjflex.interface import Observation
@@ -417,13 +422,7 @@ class CraneController:
 
     def _payload_estimate(self, theta: float, p1: float, p2: float) -> float:
         """Payload [kg] from the measured holding torque, rigid boom (for planning only)."""
-        b = self.params.boom
-        torque = self._force(p1, p2) * self.geometry.derivatives(theta)[1]
-        per_kg = b.gravity * b.length * math.cos(theta)
-        if per_kg <= 1e-9:
-            return b.payload
-        return max(0.0, (torque - b.gravity * b.mass * b.length / 2 * math.cos(theta))
-                   / per_kg)
+        return payload_from_pressures(self.params, theta, p1, p2)
 
     def _dashpot_coefficient(self, theta: float, p1: float, p2: float) -> float:
         """B = damping · √(k_h m_eff) [N·s/m]: the oil column's stiffness k_h = β_e (A_bore²/V1
@@ -433,9 +432,8 @@ class CraneController:
         h, b, g = self.hyd, self.params.boom, self.geometry
         payload = self._payload_estimate(theta, p1, p2)
         y, y_t = g.derivatives(theta)[:2]
-        v1 = h.area_bore * (y - g.y_min) + h.dead_volume
-        v2 = h.area_rod * (g.y_max - y) + h.dead_volume
-        k_h = h.beta_e * (h.area_bore**2 / v1 + h.area_rod**2 / v2)
+        k_h = oil_column_stiffness(y, h.beta_e, h.area_bore, h.area_rod, g.y_min, g.y_max,
+                                   h.dead_volume)
         inertia = b.mass * b.length**2 / 3 + payload * b.length**2
         self.state[_INERTIA] = inertia
         return max(self.config.damping, 1e-12) * math.sqrt(k_h * inertia / (y_t * y_t))

@@ -28,6 +28,8 @@ from mjflex._jit import jit
 from mjflex.analytic import ArmModel, arm_drift_and_input, make_rk4_step
 from mjflex.controllers.config import ObserverConfig
 from mjflex.controllers.surface import linearize
+from mjflex.hydraulics.geometry import CylinderGeometry
+from mjflex.params import Params
 
 __all__ = ["identify_payload", "calibrate_stiffness", "ObserverDesign", "design_observer",
            "ModalObserver", "OBSERVER_MEM", "observer_step"]
@@ -193,3 +195,17 @@ class ModalObserver:
         _observer_entry(self.arm.record, self.gain, self.x, self.mem, self.design.dt,
                         self.arm.C1, float(theta), float(tip_deflection), float(torque))
         return self.x
+
+
+def payload_from_pressures(params: Params, theta: float, p1: float, p2: float) -> float:
+    """Payload [kg] from the holding pressures at rest (rigid boom): the hydraulic torque
+    (P1 A_bore − P2 A_rod) ∂y/∂θ = g cos θ (m l / 2 + m_p l) solved for m_p, at least 0 (the
+    belief's nominal where cos θ ≈ 0). Friction makes it uncertain by ± F_c ∂y/∂θ / (g l cos θ)
+    (± 28 kg as built at 30 deg). ``params``: the controller's belief."""
+    b, h = params.boom, params.hydraulics
+    y_t = CylinderGeometry.from_params(b, h).derivatives(theta)[1]
+    torque = (p1 * h.area_bore - p2 * h.area_rod) * y_t
+    per_kg = b.gravity * b.length * math.cos(theta)
+    if per_kg <= 1e-9:
+        return b.payload
+    return max(0.0, (torque - b.gravity * b.mass * b.length / 2.0 * math.cos(theta)) / per_kg)

@@ -66,17 +66,18 @@ from mjflex.beam import exact_frequency
 from mjflex.controllers.base import Setup
 from mjflex.controllers.config import ControllerConfig, configure
 from mjflex.controllers.crane import MovePlan, plan_move
+from mjflex.controllers.estimation import payload_from_pressures
 from mjflex.controllers.valve_inverse import (
     max_piston_speed,
     spool_for_speed,
     valve_lag,
 )
-from mjflex.hydraulics.geometry import CylinderGeometry, chamber_volumes
+from mjflex.hydraulics.geometry import CylinderGeometry, oil_column_stiffness
 from mjflex.interface import Observation
 from mjflex.params import Params
 
 __all__ = ["PidConfig", "PidController", "PidGains", "design_gains", "spool_for_speed",
-           "max_piston_speed", "payload_from_pressures", "PID_DIAGNOSTICS"]
+           "max_piston_speed", "PID_DIAGNOSTICS"]
 
 PID_DIAGNOSTICS = ("theta_ref", "theta_ref_dot", "error", "integral", "velocity_cmd",
                    "velocity_pf", "load_force", "spool_unlimited")
@@ -192,20 +193,6 @@ class PidConfig(ControllerConfig):
 
 # --- the gain rule -------------------------------------------------------------------------------
 
-def payload_from_pressures(params: Params, theta: float, p1: float, p2: float) -> float:
-    """Payload [kg] from the holding pressures at rest (rigid boom): the hydraulic torque
-    (P1 A_bore − P2 A_rod) ∂y/∂θ = g cos θ (m l / 2 + m_p l) solved for m_p, at least 0 (the
-    belief's nominal where cos θ ≈ 0). Friction makes it uncertain by ± F_c ∂y/∂θ / (g l cos θ)
-    (± 28 kg as built at 30 deg)."""
-    b, h = params.boom, params.hydraulics
-    y_t = CylinderGeometry.from_params(b, h).derivatives(theta)[1]
-    torque = (p1 * h.area_bore - p2 * h.area_rod) * y_t
-    per_kg = b.gravity * b.length * math.cos(theta)
-    if per_kg <= 1e-9:
-        return b.payload
-    return max(0.0, (torque - b.gravity * b.mass * b.length / 2.0 * math.cos(theta)) / per_kg)
-
-
 @dataclass(frozen=True)
 class PidGains:
     """The gains :func:`design_gains` gives, SI units.
@@ -268,8 +255,8 @@ def _oil_column(params: Params, theta: float, inertia: float) -> tuple[float, fl
     b, h = params.boom, params.hydraulics
     g = CylinderGeometry.from_params(b, h)
     y, y_t = g.derivatives(theta)[:2]
-    v1, v2 = chamber_volumes(y, h.area_bore, h.area_rod, g.y_min, g.y_max, h.dead_volume)
-    k_h = h.beta_e * (h.area_bore ** 2 / v1 + h.area_rod ** 2 / v2)
+    k_h = oil_column_stiffness(y, h.beta_e, h.area_bore, h.area_rod, g.y_min, g.y_max,
+                               h.dead_volume)
     return k_h, inertia / (y_t * y_t)
 
 

@@ -24,6 +24,7 @@ __all__ = [
     "cylinder_length_derivatives",
     "stroke_limits",
     "chamber_volumes",
+    "oil_column_stiffness",
 ]
 
 
@@ -68,6 +69,15 @@ def chamber_volumes(y: float, area_bore: float, area_rod: float, y_min: float, y
     V1 = A_bore (y − y_min) + V_dead, V2 = A_rod (y_max − y) + V_dead.
     """
     return (area_bore * (y - y_min) + dead_volume, area_rod * (y_max - y) + dead_volume)
+
+
+def oil_column_stiffness(y: float, beta_e: float, area_bore: float, area_rod: float,
+                         y_min: float, y_max: float, dead_volume: float) -> float:
+    """k_h [N/m] of the two oil columns of a differential cylinder in parallel at stroke ``y``:
+    β_e (A_bore²/V1 + A_rod²/V2), V from :func:`chamber_volumes` (Merritt 1967, Sec. 6.4;
+    Jelali & Kroll 2003, Ch. 4)."""
+    v1, v2 = chamber_volumes(y, area_bore, area_rod, y_min, y_max, dead_volume)
+    return beta_e * (area_bore**2 / v1 + area_rod**2 / v2)
 
 
 @dataclass(frozen=True)
