@@ -61,7 +61,7 @@ def main() -> int:
         try:
             traj = rollout(plant, make_controller(spec), theta0=spec.theta0,
                            theta_final=spec.theta_final, duration=spec.duration,
-                           on_tick=on_tick)
+                           on_tick=on_tick, belief=spec.controller_belief().params)
         except _ViewerClosed:
             print("viewer closed")
             return 0

@@ -82,7 +82,8 @@ def main() -> int:
         rec.log("world/payload", rr.Points3D([points[-1]], radii=0.25))
 
     traj = rollout(plant, make_controller(spec), theta0=spec.theta0, theta_final=spec.theta_final,
-                   duration=spec.duration, on_tick=on_tick)
+                   duration=spec.duration, on_tick=on_tick,
+                   belief=spec.controller_belief().params)
     rec.flush()
     print(f"streamed {traj.t.size} ticks ({traj.failure or 'completed'})")
     return 0
