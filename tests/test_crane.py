@@ -34,12 +34,30 @@ def test_a_plan_is_rest_to_rest_within_its_speed_and_acceleration(cap):
 @pytest.mark.parametrize("force", [2e4, 8e4])
 def test_the_flow_inversion_inverts_the_valves_steady_speed(preset, velocity, force):
     # independent forward law: sizing.luff_velocity, the steady piston speed of a valve opened
-    # k_q x against force F (Eqs. 14-19), no leakage, no counterbalance
-    hyd = preset_params(preset).replace(leakage=0.0).hydraulics
+    # k_q x against force F with its meter-out land r x wider (Eqs. 14-19), no leakage, no
+    # counterbalance valve (realistic's r is 3)
+    hyd = preset_params(preset).replace(leakage=0.0, counterbalance=False).hydraulics
     x = spool_for_velocity(velocity, force, 0.0, 0.0, hyd)
     v = luff_velocity(force, hyd.flow_gain * abs(x), hyd.supply_pressure, hyd.tank_pressure,
-                      hyd.area_bore, hyd.area_rod, velocity > 0)
+                      hyd.area_bore, hyd.area_rod, velocity > 0, hyd.meter_out_ratio)
     assert v == pytest.approx(velocity, rel=1e-12)
+
+
+@pytest.mark.parametrize("preset", ["realistic", "mobile"])
+@pytest.mark.parametrize("p2", [0.5e6, 4e6])
+def test_lowering_through_a_counterbalance_valve_meters_in_at_the_rod_side(preset, p2):
+    # the counterbalance valve meters the bore's outflow to what the meter-in land lets into
+    # the rod side: the opening is the orifice's at the measured rod pressure, A_rod v =
+    # k_q x √Δp_in (Eq. 14; Δp_in = P_s − P2, or the compensator's Δp_c on mobile's sections)
+    hyd = preset_params(preset).replace(leakage=0.0).hydraulics
+    assert hyd.counterbalance
+    velocity = -0.05
+    x = spool_for_velocity(velocity, 3e4, 8e6, p2, hyd)
+    drop = hyd.supply_pressure - p2
+    if hyd.valve_compensated:
+        drop = min(drop, hyd.compensator_dp)
+    assert hyd.flow_gain * x * math.sqrt(drop) / hyd.area_rod == pytest.approx(velocity,
+                                                                                rel=1e-12)
 
 
 def test_the_flow_inversion_is_continuous_through_the_null_with_leakage():

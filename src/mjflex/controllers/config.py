@@ -319,6 +319,16 @@ class CraneConfig(ControllerConfig):
         [-] (default 3).
     min_ramp : float
         Shortest ramp [s] (default 0.15; light payloads have short periods).
+    lift_decel : float
+        A raising move decelerates at most this share [-] of the deceleration the load's
+        weight gives at the move's highest angle, M g cos θ / Ĵ (default 0.8; 0: no cap).
+        Braking a raising boom harder needs the rod side to hold it back, and a spool whose
+        meter-out land is wider than its meter-in (``meter_out_ratio`` 3 as built) hardly
+        throttles: the boom coasts ahead, the bore cavitates and the stop overshoots
+        (measured: 2 deg on ``realistic`` 30 -> 60 deg).
+    lift_decel_floor : float
+        The cap never goes below this share [-] of the planned acceleration (default 0.25):
+        near the vertical the weight gives no deceleration, and the rod side must.
     command_filter_hz : float
         First-order filter on the spool command [Hz] (default 20; 0: none).
     pressure_filter_hz : float
@@ -357,6 +367,8 @@ class CraneConfig(ControllerConfig):
     ramp_periods: int = 2  # acceleration ramps last this many first-mode periods
     load_factor: float = 3.0  # the planned acceleration's moment, x the static weight moment
     min_ramp: float = 0.15  # s: shortest ramp (light payloads have short periods)
+    lift_decel: float = 0.8  # share of the weight's deceleration a raising move may plan (0: off)
+    lift_decel_floor: float = 0.25  # share of the acceleration a raising deceleration keeps
     command_filter_hz: float = 20.0  # Hz: first-order filter on the spool command (0: none)
     pressure_filter_hz: float = 50.0  # Hz: first-order filter on the measured pressures
     theta_filter_hz: float = 15.0  # Hz: bandwidth of the α-β filter on θ

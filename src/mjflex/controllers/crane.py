@@ -59,13 +59,13 @@ from mjflex.beam import exact_frequency
 from mjflex.controllers.base import LAW_CRANE, LawPack, Setup
 from mjflex.controllers.config import CraneConfig, configure
 from mjflex.controllers.estimation import payload_from_pressures
+from mjflex.controllers.valve_inverse import max_piston_speed, meter_in_opening
 from mjflex.hydraulics.geometry import (
     CylinderGeometry,
     cylinder_length_derivatives,
     oil_column_stiffness,
 )
 from mjflex.hydraulics.relief import counterbalance_factor
-from mjflex.hydraulics.sizing import luff_velocity
 from mjflex.interface import Observation
 from mjflex.params import Params
 
@@ -133,40 +133,65 @@ def plan_move(t0: float, theta0: float, theta1: float, speed_at: Any, accel: flo
     return MovePlan(t0, theta0, theta1, t, theta0 + sign * s, sign * v, accel)
 
 
-def spool_for_velocity(velocity: float, force: float, p1: float, p2: float, hyd: Any,
-                       cb_opening: float = 1.0) -> float:
+def spool_for_velocity(velocity: float, force: float, p1: float, p2: float, hyd: Any) -> float:
     """Spool opening [m] (outside the overlap) that drives the piston at ``velocity`` [m/s]
-    (+ extending) against ``force`` [N] at steady flow (Eqs. 14-19).
+    (+ extending) against ``force`` [N] by the believed valve ``hyd`` (Eqs. 14-19).
 
-    Extending: A_bore v = k x √(P_s − P1), A_rod v = k x √(P2 − P_r), with P1 A_bore − P2 A_rod
-    = F, give x = v √((A_bore³ + A_rod³)/(A_bore P_s − A_rod P_r − F)) / k; retracting mirrors
-    it, the bore's outflow metered by the counterbalance opening c (its land gain c k). The
-    cylinder's leakage L = C_im (P1 − P2) asks chamber 1 for L more and chamber 2 for L less;
-    it enters as the velocity v_L = L (A_bore + A_rod)/(A_bore² + A_rod²) that passes both
-    chambers' leak flows best in the least-squares sense, so the map stays continuous through
-    the valve's null (at rest it is the leakage-balanced null). A load the supply cannot move
-    that way gives the full opening toward it. ``hyd``: the hydraulic parameters.
+    - A pressure-compensated section, or lowering through a bore-side counterbalance valve:
+      the meter-in land at the measured pressure of the chamber it fills
+      (:func:`~mjflex.controllers.valve_inverse.meter_in_opening`). The compensator holds
+      that land's drop; the counterbalance valve meters the bore's outflow to what the
+      meter-in land lets into the rod side, so that land sets the speed.
+    - Otherwise both lands at steady flow, the meter-out land ``meter_out_ratio`` r times the
+      meter-in's: extending, A_bore v = k x √(P_s − P1), A_rod v = r k x √(P2 − P_r), with
+      P1 A_bore − P2 A_rod = F, give x = v √((A_bore³ + A_rod³ / r²)/(A_bore P_s − A_rod P_r
+      − F)) / k; retracting mirrors it. Where that would take the filling chamber below tank
+      (an overrunning load) it cavitates and the meter-out land alone sets the speed, as in
+      :func:`~mjflex.hydraulics.sizing.luff_velocity`.
+
+    The cylinder's leakage L = C_im (P1 − P2) asks chamber 1 for L more and chamber 2 for L
+    less; it enters as the velocity v_L = L (A_bore + A_rod)/(A_bore² + A_rod²) that passes
+    both chambers' leak flows best in the least-squares sense, so the map stays continuous
+    through the valve's null (at rest it is the leakage-balanced null). A load the supply
+    cannot move that way gives the full opening toward it.
     """
     return _spool_for_velocity(velocity, force, p1, p2, hyd.area_bore, hyd.area_rod,
                                hyd.flow_gain, hyd.supply_pressure, hyd.tank_pressure,
-                               hyd.leakage, hyd.spool_max, cb_opening)
+                               hyd.leakage, hyd.spool_max, hyd.meter_out_ratio,
+                               float(bool(hyd.counterbalance)),
+                               float(bool(hyd.valve_compensated)), hyd.compensator_dp)
 
 
 @jit
 def _spool_for_velocity(velocity, force, p1, p2, a1, a2, k, ps, pr, leakage, spool_max,
-                        cb_opening):
+                        meter_out_ratio, counterbalance, compensated, compensator_dp):
     """:func:`spool_for_velocity` on numbers (the compiled law's form)."""
     v = velocity + leakage * (p1 - p2) * (a1 + a2) / (a1 * a1 + a2 * a2)
+    if compensated != 0.0 or (v < 0.0 and counterbalance != 0.0):
+        return meter_in_opening(velocity, p1, p2, a1, a2, k, ps, pr, leakage, spool_max,
+                                compensated, compensator_dp)
+    r = meter_out_ratio
     if v >= 0.0:
         head = a1 * ps - a2 * pr - force
         if head <= 0.0:
             return spool_max
-        return v / (k * math.sqrt(head / (a1**3 + a2**3)))
-    c = max(cb_opening, 1e-3)
-    head = force + a2 * ps - a1 * pr
-    if head <= 0.0:
-        return -spool_max
-    return v / (k * math.sqrt(head / (a1**3 / (c * c) + a2**3)))
+        per = math.sqrt(head / (a1**3 + a2**3 / (r * r)))  # speed per k x
+        if ps - (a1 * per) ** 2 >= pr:
+            return v / (k * per)
+        # the bore would fall below tank (a pulling load): the rod's meter-out land alone
+        p_out, a_out = (pr * a1 - force) / a2, a2
+    else:
+        head = force + a2 * ps - a1 * pr
+        if head <= 0.0:
+            return -spool_max
+        per = math.sqrt(head / (a1**3 / (r * r) + a2**3))
+        if ps - (a2 * per) ** 2 >= pr:
+            return v / (k * per)
+        # the rod side would fall below tank (the load runs ahead): the bore's meter-out alone
+        p_out, a_out = (force + pr * a2) / a1, a1
+    if p_out <= pr:
+        return math.copysign(spool_max, v)
+    return max(-spool_max, min(spool_max, v * a_out / (r * k * math.sqrt(p_out - pr))))
 
 
 # The controller's constants as the compiled law reads them (CraneController.record), SI units.
@@ -192,6 +217,9 @@ CRANE_DTYPE = np.dtype([
     ("leakage", "f8"),         # m³/(s·Pa)
     ("spool_max", "f8"),       # m
     ("deadband", "f8"),        # m, the valve's overlap
+    ("meter_out_ratio", "f8"),  # -, meter-out over meter-in land
+    ("valve_compensated", "f8"),  # 1: a pressure-compensated section
+    ("compensator_dp", "f8"),  # Pa, its compensator's Δp
     ("counterbalance", "f8"),  # 1: a counterbalance valve on the bore side
     ("cb_pressure", "f8"),     # Pa
     ("cb_pilot_ratio", "f8"),  # -
@@ -273,7 +301,8 @@ def crane_law(c, plan, st, t, tip_meas, diag):
     spool_max = c["spool_max"]
     x = _spool_for_velocity(velocity, force, p1, p2, c["area_bore"], c["area_rod"],
                             c["flow_gain"], c["supply_pressure"], c["tank_pressure"],
-                            c["leakage"], spool_max, cb)
+                            c["leakage"], spool_max, c["meter_out_ratio"], c["counterbalance"],
+                            c["valve_compensated"], c["compensator_dp"])
     # the valve: jump the overlap, stay within the travel
     d = c["deadband"]
     if d > 0.0 and c["deadband_comp"] != 0.0:
@@ -388,6 +417,9 @@ class CraneController:
             "area_rod": h.area_rod, "flow_gain": h.flow_gain,
             "supply_pressure": h.supply_pressure, "tank_pressure": h.tank_pressure,
             "leakage": h.leakage, "spool_max": h.spool_max, "deadband": h.valve_deadband,
+            "meter_out_ratio": h.meter_out_ratio,
+            "valve_compensated": float(bool(h.valve_compensated)),
+            "compensator_dp": h.compensator_dp,
             "counterbalance": float(bool(h.counterbalance)),
             "cb_pressure": h.counterbalance_pressure,
             "cb_pilot_ratio": h.counterbalance_pilot_ratio, "cb_band": h.counterbalance_band,
@@ -445,19 +477,15 @@ class CraneController:
         omega = exact_frequency(b.length, b.mass, b.EI, payload)
         ramp = max(cfg.min_ramp, cfg.ramp_periods * 2.0 * math.pi / omega)
         extend = target > theta
-        gain = h.flow_gain * (h.spool_max - h.valve_deadband)
         moment0 = b.gravity * (b.mass * b.length / 2 + payload * b.length)
 
         def speed_at(th: float) -> float:
-            """``speed_margin`` of the fully open valve's rate at θ against the weight (and
-            the seal friction), capped by the pump."""
+            """``speed_margin`` of the believed valve's rated rate at θ against the weight (and
+            the seal friction): fully open, capped by the pump
+            (:func:`~mjflex.controllers.valve_inverse.max_piston_speed`)."""
             y_t = self.geometry.derivatives(th)[1]
             force = moment0 * math.cos(th) / y_t + (1.0 if extend else -1.0) * h.friction_coulomb
-            v = abs(luff_velocity(force, gain, h.supply_pressure, h.tank_pressure, h.area_bore,
-                                  h.area_rod, extend))
-            if h.pump_flow > 0.0:
-                v = min(v, h.pump_flow / (h.area_bore if extend else h.area_rod))
-            return max(cfg.speed_margin * v / y_t, 1e-3)
+            return max(cfg.speed_margin * max_piston_speed(force, extend, h) / y_t, 1e-3)
 
         # accelerate to the top speed in ``ramp`` (whole mode periods leave the mode at rest),
         # and no harder than the structure allows: the inertial moment J θ̈ at most
@@ -466,7 +494,11 @@ class CraneController:
         top = max(speed_at(theta), speed_at(target), speed_at(0.5 * (theta + target)))
         inertia = b.mass * b.length**2 / 3 + payload * b.length**2
         accel = min(top / ramp, cfg.load_factor * moment0 / inertia)
-        return plan_move(t0, theta, target, speed_at, accel)
+        decel = accel
+        if extend and cfg.lift_decel > 0.0:
+            decel = min(accel, max(cfg.lift_decel * moment0 * math.cos(max(theta, target))
+                                   / inertia, cfg.lift_decel_floor * accel))
+        return plan_move(t0, theta, target, speed_at, accel, decel=max(decel, 1e-3))
 
     def set_target(self, theta_final: float) -> None:
         """A new move: planned at the next tick from where the boom is."""

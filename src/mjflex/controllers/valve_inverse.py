@@ -7,11 +7,48 @@ from __future__ import annotations
 
 import math
 
+from mjflex._jit import jit
 from mjflex.hydraulics.relief import counterbalance_factor
 from mjflex.hydraulics.sizing import luff_velocity
 from mjflex.params import HydraulicParams
 
-__all__ = ["spool_for_speed", "max_piston_speed", "valve_lag"]
+__all__ = ["spool_for_speed", "meter_in_opening", "max_piston_speed", "valve_lag"]
+
+
+@jit
+def meter_in_opening(velocity: float, p1: float, p2: float, area_bore: float, area_rod: float,
+                     flow_gain: float, supply_pressure: float, tank_pressure: float,
+                     leakage: float, spool_max: float, compensated: float,
+                     compensator_dp: float) -> float:
+    """Spool opening beyond the overlap [m] whose meter-in land passes the piston ``velocity``
+    [m/s] (+ extending) into the chamber it fills at that chamber's measured pressure
+    (Eq. 14 solved for x): x = A_in v' / (k_q √Δp_in(P_in)); ±``spool_max`` where it cannot.
+
+    v' = v + C_im (P1 − P2) (A_bore + A_rod) / (A_bore² + A_rod²) is the velocity that also
+    passes the internal leakage C_im (P1 − P2) at both chambers in the least-squares sense
+    (continuous through the null). P_in, A_in are P1, A_bore extending and P2, A_rod
+    retracting; Δp_in = P_s − P_in, at most the compensator's Δp_c on a compensated section
+    (``compensated`` 1), and at least min(5 % of P_s, Δp_in(P_r)), which keeps x finite at a
+    chamber near supply. The meter-out land and a counterbalance valve set the other
+    chamber's pressure, which the next tick measures: the flow linearisation of a valve
+    (Jelali & Kroll 2003, Ch. 7), so the valve passes the asked flow whatever the load. The
+    numbers-only form, for compiled laws; :func:`spool_for_speed` on a belief."""
+    a1, a2 = area_bore, area_rod
+    v = velocity + leakage * (p1 - p2) * (a1 + a2) / (a1 * a1 + a2 * a2)
+    if v >= 0.0:
+        p_in, area = p1, a1
+    else:
+        p_in, area = p2, a2
+    drop = max(supply_pressure - p_in, 0.0)
+    floor = max(supply_pressure - tank_pressure, 0.0)
+    if compensated != 0.0:
+        drop = min(drop, compensator_dp)
+        floor = min(floor, compensator_dp)
+    drop = max(drop, min(0.05 * supply_pressure, floor))
+    s = flow_gain * math.sqrt(drop) / area
+    if s <= 0.0:
+        return math.copysign(spool_max, v)
+    return max(-spool_max, min(spool_max, v / s))
 
 
 def _meter_in_drop(p_in: float, hyd: HydraulicParams) -> float:
@@ -94,16 +131,13 @@ def spool_for_speed(velocity: float, force: float, p1: float, p2: float,
       linearisation of a valve (Jelali & Kroll 2003, Ch. 7), so the valve passes the asked
       flow whatever the load.
     """
+    if measured:
+        return meter_in_opening(velocity, p1, p2, hyd.area_bore, hyd.area_rod, hyd.flow_gain,
+                                hyd.supply_pressure, hyd.tank_pressure, hyd.leakage,
+                                hyd.spool_max, float(hyd.valve_compensated), hyd.compensator_dp)
     a1, a2 = hyd.area_bore, hyd.area_rod
     v = velocity + hyd.leakage * (p1 - p2) * (a1 + a2) / (a1 * a1 + a2 * a2)
-    if measured:
-        p_in, area = (p1, a1) if v >= 0.0 else (p2, a2)
-        # the floor, min(5 % of P_s, Δp_in at tank), keeps x finite at a chamber near supply
-        drop = max(_meter_in_drop(p_in, hyd),
-                   min(0.05 * hyd.supply_pressure, _meter_in_drop(hyd.tank_pressure, hyd)))
-        s = hyd.flow_gain * math.sqrt(drop) / area
-    else:
-        s = _speed_per_opening(force, v >= 0.0, hyd)
+    s = _speed_per_opening(force, v >= 0.0, hyd)
     if s <= 0.0:
         return math.copysign(hyd.spool_max, v)
     return max(-hyd.spool_max, min(hyd.spool_max, v / s))
