@@ -136,3 +136,46 @@ def test_judge_reports_the_move_time_it_judged_against_and_no_deviation_unsettle
     assert verdict["min_move_time_s"] is not None
     assert verdict["max_deviation_deg"] is None and not verdict["pass"]
     assert "segment 0 never settles" in verdict["why"]
+
+
+def _believed_plan(preset, theta0, theta1, payload=400.0, **caps):
+    from mjflex.controllers.planning import valve_plan
+    from mjflex.hydraulics.geometry import CylinderGeometry
+
+    p = preset_params(preset)
+    geometry = CylinderGeometry.from_params(p.boom, p.hydraulics)
+    return p, geometry, valve_plan(0.0, theta0, theta1, p, geometry, payload, ramp=0.5,
+                                   speed_margin=0.85, load_factor=3.0, **caps)
+
+
+def test_a_raising_plan_decelerates_no_harder_than_the_weight_allows():
+    # independent: the weight's deceleration at the move's top, g (m l/2 + m_p l) cos θ / J
+    p, _, plan = _believed_plan("realistic", math.radians(30), math.radians(80),
+                                lift_decel=0.8, lift_decel_floor=0.25)
+    b = p.boom
+    weight = b.gravity * (b.mass * b.length / 2 + 400.0 * b.length) * math.cos(math.radians(80))
+    inertia = b.mass * b.length ** 2 / 3 + 400.0 * b.length ** 2
+    braking = -plan.accel[plan.accel < 0]
+    assert braking.max() <= 0.8 * weight / inertia * (1 + 1e-9)
+    # without the cap the same move brakes as hard as it accelerates (the plan is symmetric)
+    _, _, free = _believed_plan("realistic", math.radians(30), math.radians(80))
+    assert -free.accel.min() > 1.5 * braking.max()
+
+
+@pytest.mark.parametrize("preset", ["realistic", "mobile"])
+@pytest.mark.parametrize("move", [(30.0, 60.0), (70.0, 20.0)])
+def test_a_plan_asks_no_more_force_than_the_cylinder_has(preset, move):
+    # the planned acceleration's torque J θ̈ stays within the cylinder's headroom over the
+    # weight, (A_bore P_top − A_rod P_r − F_weight) ∂y/∂θ, at every sample of the move (P_top
+    # the supply lifting, the port relief braking a lowering load)
+    p, geometry, plan = _believed_plan(preset, *map(math.radians, move))
+    h, b = p.hydraulics, p.boom
+    extend = move[1] > move[0]
+    inertia = b.mass * b.length ** 2 / 3 + 400.0 * b.length ** 2
+    moment = b.gravity * (b.mass * b.length / 2 + 400.0 * b.length)
+    p_top = h.supply_pressure if extend else h.relief_pressure
+    for th, acc in zip(plan.theta[:-1], plan.accel, strict=True):
+        y_t = geometry.derivatives(th)[1]
+        weight = moment * math.cos(th) / y_t + (1 if extend else -1) * h.friction_coulomb
+        headroom = (h.area_bore * p_top - h.area_rod * h.tank_pressure - weight) * y_t
+        assert inertia * abs(acc) <= headroom

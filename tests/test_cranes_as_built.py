@@ -218,9 +218,9 @@ def test_the_pump_draws_under_2_kw_at_rest(preset):
 def test_the_energy_books_close_over_a_20_s_move_and_hold(preset):
     # the crane controller's 30 -> 60 deg move and its hold (the default move), 20 s; every term
     # from the flows and forces the plant integrated; measured |residual| / largest term:
-    # 4.5e-4 (realistic: its untuned controller limit-cycles, the reliefs acting), 1.3e-4
-    # (mobile); the issue asks <= 0.5 %
-    result = run(RunSpec(params=preset_params(preset), controller="crane", duration=20.0))
+    # 7.6e-4 (realistic), 8.0e-5 (mobile); the issue asks <= 0.5 %
+    params = preset_params(preset)
+    result = run(RunSpec(params=params, controller="crane", duration=20.0))
     books = result.metrics["energy"]
     assert books["residual_rel"] <= 0.005, books
     assert books["pump_j"] > 0.0 and books["potential_j"] > 0.0
@@ -228,9 +228,14 @@ def test_the_energy_books_close_over_a_20_s_move_and_hold(preset):
         assert books[term] >= 0.0, (term, books)  # dissipation is never negative
     assert books["makeup_volume_m3"] >= 0.0
     # hydraulic_energy_j is what the valve drew from the supply line: what the pump gave, less
-    # its main relief, give or take what the supply volume stored (measured 0.03 J of 192 kJ
-    # more than the pump gave on realistic: its supply ends a hair below its start)
-    assert result.metrics["hydraulic_energy_j"] <= books["pump_j"] * (1 + 1e-5)
+    # its main relief, plus what the supply volume gave back, V_s (P_s0² − P_s1²) / (2 β_e)
+    # (measured: 4.542 J more than the pump gave on realistic, its supply 36 kPa lower at the
+    # end, closed form 4.541 J; 163.4 J less on mobile, whose supply rose from standby, closed
+    # form 165.5 J), within the books' own closure |residual_j|
+    h, ps = params.hydraulics, result.trajectory.extra["p_supply"]
+    released = h.supply_volume * (ps[0] ** 2 - ps[-1] ** 2) / (2.0 * h.beta_e)
+    assert (result.metrics["hydraulic_energy_j"]
+            <= books["pump_j"] + released + abs(books["residual_j"]))
 
 
 def test_the_books_close_across_payload_and_tip_force_events():

@@ -11,21 +11,25 @@ field (flow control, Jelali & Kroll 2003, Ch. 7):
 
 1. **A planned move** (:func:`plan_move`), rest to rest, within the valve's flow and the
    cylinder's force: at every angle the rate stays under ``speed_margin`` of the rate the
-   fully open valve reaches there against the load's weight (:func:`~mjflex.hydraulics.sizing.
-   luff_velocity`, the payload estimated from the measured holding torque), and the
-   acceleration is the top speed over a whole number of periods of the boom's first mode: a
-   constant-acceleration pulse as long as a mode's period leaves that mode at rest, so the
-   move does not ring the boom.
+   believed valve reaches there fully open against the load's weight (:func:`~mjflex.
+   controllers.valve_inverse.max_piston_speed`, the payload estimated from the measured
+   holding torque), and the acceleration is the top speed over a whole number of periods of
+   the boom's first mode: a constant-acceleration pulse as long as a mode's period leaves that
+   mode at rest, so the move does not ring the boom. A raising move decelerates no harder
+   than ``lift_decel`` of what the weight gives (the rod side hardly brakes through a wide
+   meter-out land).
 2. **Step 1, the arm's sliding surface**: s = ė + λ e + λ_I ∫e (e = θ − θ_r), made zero by the
    virtual piston velocity ẏ_d = ∂y/∂θ (θ̇_r − λ e − λ_I ∫e); the integral (with anti-windup:
    it holds while the spool is saturated) takes out what the flow model misses (leakage,
    friction, a stuck spool in the overlap).
-3. **Step 2, the hydraulic step**: the spool that delivers ẏ_d against the load force F
-   measured from the pressures, from the orifice and continuity equations (Eqs. 14-18) at
-   steady flow: x_v = ẏ_d / (k_q √((A_bore P_s − A_rod P_r − F)/(A_bore³ + A_rod³))) (mirrored
-   for retraction), with the counterbalance valve's metering on the bore outflow and the
-   leakage flow added; the load's weight, any payload change and any push on the tip enter
-   through F, measured, not modelled (the load-torque estimate the paper's design lacked).
+3. **Step 2, the hydraulic step** (:func:`spool_for_velocity`): the spool that delivers ẏ_d,
+   from the orifice and continuity equations (Eqs. 14-18): the meter-in land at the measured
+   pressure of the chamber it fills on a compensated section or lowering through the
+   counterbalance valve, else both lands at steady flow against the load force F measured
+   from the pressures, x_v = ẏ_d / (k_q √((A_bore P_s − A_rod P_r − F)/(A_bore³ + A_rod³/r²)))
+   (mirrored for retraction, r the meter-out ratio), the leakage flow added; the load's
+   weight, any payload change and any push on the tip enter through F, measured, not
+   modelled (the load-torque estimate the paper's design lacked).
 4. **Valve-aware command**: the overlap is compensated (the command jumps the deadband with a
    smooth ramp), the command is limited to the spool's travel, and a first-order filter
    (``command_filter_hz``) keeps sensor noise out of the spool (command-filtered backstepping):
@@ -48,7 +52,6 @@ J. Farrell et al., "Command filtered backstepping", IEEE TAC 54 (2009) 1391-1395
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -59,7 +62,8 @@ from mjflex.beam import exact_frequency
 from mjflex.controllers.base import LAW_CRANE, LawPack, Setup
 from mjflex.controllers.config import CraneConfig, configure
 from mjflex.controllers.estimation import payload_from_pressures
-from mjflex.controllers.valve_inverse import max_piston_speed, meter_in_opening
+from mjflex.controllers.planning import MovePlan, plan_move, valve_plan
+from mjflex.controllers.valve_inverse import meter_in_opening
 from mjflex.hydraulics.geometry import (
     CylinderGeometry,
     cylinder_length_derivatives,
@@ -71,66 +75,6 @@ from mjflex.params import Params
 
 __all__ = ["CraneConfig", "CraneController", "MovePlan", "plan_move", "spool_for_velocity",
            "CRANE_DTYPE", "CRANE_STATE", "CRANE_DIAGNOSTICS", "crane_filter", "crane_law"]
-
-
-@dataclass(frozen=True)
-class MovePlan:
-    """A rest-to-rest move from ``theta0`` at ``t0`` to ``theta1`` [rad], as samples of the
-    reference: times ``t`` [s] after ``t0``, angles ``theta`` [rad] and rates ``rate`` [rad/s]
-    (numpy arrays, linear in between)."""
-
-    t0: float
-    theta0: float
-    theta1: float
-    t: Any
-    theta: Any
-    rate: Any
-    accel: Any = None  # rad/s² over each interval (len(t) - 1)
-
-    @property
-    def duration(self) -> float:
-        return float(self.t[-1])
-
-    @property
-    def speed(self) -> float:
-        return float(np.max(np.abs(self.rate)))
-
-    def at(self, t: float) -> tuple[float, float, float]:
-        """(θ_r, θ̇_r, θ̈_r) at time ``t`` [s]."""
-        tau = t - self.t0
-        if tau <= 0.0:
-            return self.theta0, 0.0, 0.0
-        if tau >= self.t[-1]:
-            return self.theta1, 0.0, 0.0
-        k = min(int(np.searchsorted(self.t, tau, side="right")) - 1, len(self.t) - 2)
-        return (float(np.interp(tau, self.t, self.theta)),
-                float(np.interp(tau, self.t, self.rate)), float(self.accel[k]))
-
-
-def plan_move(t0: float, theta0: float, theta1: float, speed_at: Any, accel: float,
-              samples: int = 200, decel: float | None = None) -> MovePlan:
-    """The fastest rest-to-rest move whose rate stays under ``speed_at(θ)`` [rad/s] (the
-    speed the valve allows at each angle), whose acceleration stays under ``accel`` and whose
-    deceleration under ``decel`` [rad/s²] (default ``accel``): a forward pass limits the speed
-    by the acceleration from rest, a backward pass by the deceleration to rest (the
-    time-optimal profile under both limits); the time at each sample follows from dt = dθ / θ̇
-    (mean rate over the interval)."""
-    decel = accel if decel is None else decel
-    dist = abs(theta1 - theta0)
-    if dist == 0.0:
-        z = np.zeros(2)
-        return MovePlan(t0, theta0, theta1, z, np.array([theta1, theta1]), z, z[:1])
-    sign = 1.0 if theta1 > theta0 else -1.0
-    s = np.linspace(0.0, dist, samples + 1)
-    cap = np.array([speed_at(theta0 + sign * x) for x in s])
-    v = np.minimum(cap, np.sqrt(2.0 * accel * s))
-    v = np.minimum(v, np.sqrt(2.0 * decel * (dist - s)))
-    ds = np.diff(s)
-    mean = 0.5 * (v[1:] + v[:-1])
-    dt = np.where(mean > 0.0, ds / np.maximum(mean, 1e-12), 0.0)
-    t = np.concatenate([[0.0], np.cumsum(dt)])
-    accel = sign * np.diff(v) / np.maximum(dt, 1e-12)
-    return MovePlan(t0, theta0, theta1, t, theta0 + sign * s, sign * v, accel)
 
 
 def spool_for_velocity(velocity: float, force: float, p1: float, p2: float, hyd: Any) -> float:
@@ -472,33 +416,18 @@ class CraneController:
 
     def _make_plan(self, t0: float, theta: float, target: float, p1: float,
                    p2: float) -> MovePlan:
-        cfg, h, b = self.config, self.hyd, self.params.boom
+        """The move (:func:`~mjflex.controllers.planning.valve_plan`): ramps of
+        ``ramp_periods`` periods of the first mode at the payload estimate (at least
+        ``min_ramp``), without the planner's authority cap (measured: 113 of 210 tuning cases
+        pass with it, 110 without, and paper's 6 MPa supply case settled 0.01 s past its
+        limit with it)."""
+        cfg, b = self.config, self.params.boom
         payload = self._payload_estimate(theta, p1, p2)
         omega = exact_frequency(b.length, b.mass, b.EI, payload)
         ramp = max(cfg.min_ramp, cfg.ramp_periods * 2.0 * math.pi / omega)
-        extend = target > theta
-        moment0 = b.gravity * (b.mass * b.length / 2 + payload * b.length)
-
-        def speed_at(th: float) -> float:
-            """``speed_margin`` of the believed valve's rated rate at θ against the weight (and
-            the seal friction): fully open, capped by the pump
-            (:func:`~mjflex.controllers.valve_inverse.max_piston_speed`)."""
-            y_t = self.geometry.derivatives(th)[1]
-            force = moment0 * math.cos(th) / y_t + (1.0 if extend else -1.0) * h.friction_coulomb
-            return max(cfg.speed_margin * max_piston_speed(force, extend, h) / y_t, 1e-3)
-
-        # accelerate to the top speed in ``ramp`` (whole mode periods leave the mode at rest),
-        # and no harder than the structure allows: the inertial moment J θ̈ at most
-        # ``load_factor`` x the weight moment (a crane's dynamic factor; the paper's controller
-        # asked ~10x)
-        top = max(speed_at(theta), speed_at(target), speed_at(0.5 * (theta + target)))
-        inertia = b.mass * b.length**2 / 3 + payload * b.length**2
-        accel = min(top / ramp, cfg.load_factor * moment0 / inertia)
-        decel = accel
-        if extend and cfg.lift_decel > 0.0:
-            decel = min(accel, max(cfg.lift_decel * moment0 * math.cos(max(theta, target))
-                                   / inertia, cfg.lift_decel_floor * accel))
-        return plan_move(t0, theta, target, speed_at, accel, decel=max(decel, 1e-3))
+        return valve_plan(t0, theta, target, self.params, self.geometry, payload, ramp,
+                          cfg.speed_margin, cfg.load_factor, cfg.lift_decel,
+                          cfg.lift_decel_floor, authority=False)
 
     def set_target(self, theta_final: float) -> None:
         """A new move: planned at the next tick from where the boom is."""

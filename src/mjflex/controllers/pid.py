@@ -8,11 +8,12 @@ preset's nominal values of the uncertain parameters, the known ones as built); t
 estimated from the holding pressures. docs/pid.md gives the law and the gain rule with their
 sources; per control tick of period T:
 
-1. **Ramp generator** (:func:`~mjflex.controllers.crane.plan_move`, planned at each move): a
+1. **Ramp generator** (:func:`~mjflex.controllers.planning.valve_plan`, planned at each move,
+   the crane controller's planner without its raising-deceleration cap): a
    rest-to-rest trapezoid θ_r, θ̇_r, θ̈_r whose rate stays under ``speed_margin`` of the
    valve's rated rate at each angle (:func:`max_piston_speed`: fully open, against the weight),
-   whose acceleration leaves the cylinder the force to deliver it (:meth:`PidController.
-   _start_move`'s ``authority``), reaches the top rate in no less than ``ramp_periods``
+   whose acceleration leaves the cylinder the force to deliver it (the planner's
+   authority), reaches the top rate in no less than ``ramp_periods``
    periods of the lowest mode ω_1 and asks at most ``load_factor`` x the weight's moment.
 2. **Pressure filter**: P̄_i ← P̄_i + k_p (P_i − P̄_i), first order at ``pressure_filter_hz``;
    the load force F = P̄1 A_bore − P̄2 A_rod = A_bore p_L (p_L = P1 − P2 A_rod / A_bore).
@@ -65,8 +66,8 @@ from typing import Any, ClassVar
 from mjflex.beam import exact_frequency
 from mjflex.controllers.base import Setup
 from mjflex.controllers.config import ControllerConfig, configure
-from mjflex.controllers.crane import MovePlan, plan_move
 from mjflex.controllers.estimation import payload_from_pressures
+from mjflex.controllers.planning import MovePlan, valve_plan
 from mjflex.controllers.valve_inverse import (
     max_piston_speed,
     spool_for_speed,
@@ -371,51 +372,9 @@ class PidController:
                      if cfg.valve_lead else 0.0)
         # the boom as it is (the estimate): the ramp's forces and the inertial feed-forward
         self.inertia = b.mass * b.length ** 2 / 3.0 + self.payload * b.length ** 2
-        extend = target > theta
-        moment0 = b.gravity * (b.mass * b.length / 2.0 + self.payload * b.length)
-        friction = h.friction_coulomb if extend else -h.friction_coulomb
-
-        def weight(th: float) -> tuple[float, float]:
-            """(∂y/∂θ [m/rad], the weight's force on the piston with the seal friction [N])."""
-            y_t = self.geometry.derivatives(th)[1]
-            return y_t, moment0 * math.cos(th) / y_t + friction
-
-        def speed_at(th: float) -> float:
-            """``speed_margin`` of the valve's rated rate at θ [rad/s]."""
-            y_t, force = weight(th)
-            return max(cfg.speed_margin * max_piston_speed(force, extend, h) / y_t, 1e-3)
-
-        distance = abs(target - theta)
-
-        def authority(th: float) -> float:
-            """The acceleration [rad/s²] the cylinder's force has left at the ramp's peak
-            rate ω_p: the headroom H (the force it can add beyond the weight: A_bore P_s −
-            A_rod P_r − F lifting; A_bore P_max − A_rod P_r − F braking a lowering load, the
-            bore rising to the port relief P_max, or the supply without one), less the share
-            the orifice takes at ω_p ((ω_p / ω_r)² of it, Q ∝ √Δp, ω_r the rated rate):
-            a = (1 − (ω_p / ω_r)²) H ∂y/∂θ / Ĵ, with ω_p² = a d for a triangle over the
-            distance d (solved for a), else ω_p = ``speed_margin`` ω_r."""
-            y_t, force = weight(th)
-            if extend:
-                p_top = h.supply_pressure
-            else:
-                p_top = h.relief_pressure if h.relief_pressure > 0.0 else h.supply_pressure
-            head = h.area_bore * p_top - h.area_rod * h.tank_pressure - force
-            c = max(head, 0.0) * y_t / self.inertia
-            rated = max_piston_speed(force, extend, h) / y_t
-            if rated <= 0.0 or c <= 0.0:
-                return 1e-3
-            a = c / (1.0 + c * distance / rated ** 2)
-            if a * distance > (cfg.speed_margin * rated) ** 2:
-                a = c * (1.0 - cfg.speed_margin ** 2)
-            return max(a, 1e-3)
-
-        ends = (theta, 0.5 * (theta + target), target)
-        top = max(speed_at(th) for th in ends)
         ramp = cfg.ramp_periods * 2.0 * math.pi / gains.omega_1
-        accel = min(top / ramp, min(authority(th) for th in ends),
-                    cfg.load_factor * moment0 / self.inertia)
-        self._plan = plan_move(t0, theta, target, speed_at, accel)
+        self._plan = valve_plan(t0, theta, target, self.params, self.geometry, self.payload,
+                                ramp, cfg.speed_margin, cfg.load_factor)
 
     def set_target(self, theta_final: float) -> None:
         """A new move: its gains and ramp at the next tick, from where the boom is."""
