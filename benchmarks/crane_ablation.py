@@ -26,6 +26,7 @@ VARIANTS = {
     "no command filter": {"command_filter_hz": 0.0},
     "plan at the full valve speed (speed_margin 1)": {"speed_margin": 1.0},
     "no hold on a lapped valve (hold_enter 0)": {"hold_enter": 0.0},
+    "no raising-deceleration cap (lift_decel 0)": {"lift_decel": 0.0},
 }
 
 
