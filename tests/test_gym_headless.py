@@ -312,3 +312,29 @@ def test_a_bad_batch_is_a_value_error_before_anything_steps(actions):
     sync.reset(seed=0)
     with pytest.raises(ValueError):
         sync.step(actions)
+
+
+_OMP_THREADS = """
+import ctypes, ctypes.util, sys
+name = ctypes.util.find_library("gomp")
+if name is None:
+    print("NO-GOMP"); sys.exit(0)
+gomp = ctypes.CDLL(name, mode=ctypes.RTLD_GLOBAL)  # as PyTorch's libgomp is loaded
+gomp.omp_set_num_threads(1)                      # as torch.set_num_threads(1) sets it
+import numpy as np
+from mjflex.gym import FlexBoomVectorEnv
+env = FlexBoomVectorEnv(2, preset="paper", duration=0.01)
+env.reset(seed=0)
+env.step(np.zeros((2, 1)))
+print("THREADS", gomp.omp_get_max_threads())
+"""
+
+
+def test_a_batched_step_leaves_the_processs_openmp_thread_count_alone():
+    # numba's OpenMP layer set the count to its own at its pool's first launch; with PyTorch's
+    # libgomp loaded that raised torch.get_num_threads() from 1 to 2 (measured, torch 2.13)
+    out = _python(_OMP_THREADS)
+    assert out.returncode == 0, out.stderr
+    if "NO-GOMP" in out.stdout:
+        pytest.skip("no libgomp on this machine")
+    assert "THREADS 1" in out.stdout, out.stdout

@@ -28,7 +28,7 @@ except ImportError:  # pragma: no cover
     numba = None
     HAVE_NUMBA = False
 
-__all__ = ["jit", "HAVE_NUMBA", "CACHE_DIR", "cache_key"]
+__all__ = ["jit", "HAVE_NUMBA", "CACHE_DIR", "cache_key", "parallel_call"]
 
 
 def cache_key() -> str:
@@ -102,3 +102,40 @@ def jit(fn: F | None = None, *, nogil: bool = False):
             return f
         return numba.njit(cache=CACHE_DIR is not None, error_model="numpy", nogil=nogil)(f)
     return wrap(fn) if fn is not None else wrap
+
+
+# --- the process's OpenMP thread count, kept across numba's first parallel region ------------
+# numba's OpenMP threading layer sets the OpenMP thread count (omp_set_num_threads) when its
+# pool first launches. Where another library's libgomp is loaded globally (PyTorch's), that is
+# the same setting the library reads: one batched gym step raised torch.get_num_threads() from
+# the 1 a training script had set to 2 (measured, torch 2.13, numba's omp layer). The first
+# parallel call therefore restores the count it found; numba's own regions keep their threads.
+_pool_started = False
+
+
+def _omp(name: str):
+    """The process's global OpenMP function ``name`` (ctypes), None where none is loaded."""
+    import ctypes
+
+    try:
+        return getattr(ctypes.CDLL(None), name)
+    except (AttributeError, OSError):
+        return None
+
+
+def parallel_call(fn: Callable, *args):
+    """``fn(*args)`` (a numba ``parallel=True`` function), the process's OpenMP thread count as
+    it was before numba's pool first launched (see above); later calls go straight through."""
+    global _pool_started
+    if _pool_started:
+        return fn(*args)
+    get = _omp("omp_get_max_threads")
+    before = get() if get is not None else None
+    try:
+        return fn(*args)
+    finally:
+        _pool_started = True
+        if before is not None and get() != before:
+            setter = _omp("omp_set_num_threads")
+            if setter is not None:
+                setter(before)

@@ -30,7 +30,12 @@ plant's compiled stepper; same rows). The parallel region opens once per tick: n
 workers sleep between ticks by default and waking them costs tens of µs a tick on this VM;
 ``OMP_WAIT_POLICY=ACTIVE`` in the environment before the first step keeps them spinning (more
 throughput, a busy core while idle), and where the cores are shared with other work a region
-waiting for a descheduled worker costs milliseconds (``benchmarks/bench_gym.py``).
+waiting for a descheduled worker costs milliseconds (``benchmarks/bench_gym.py``). The batch
+leaves the process's OpenMP thread count as it found it (numba's pool set it at its first
+launch, which raised ``torch.get_num_threads()`` from 1 to 2 beside PyTorch:
+:func:`mjflex._jit.parallel_call`). With PyTorch imported the batch ran at about half the
+speed measured without it (11.5k against 22k env steps/s at B = 8 on this 2-core VM, guard or
+not): the two share PyTorch's libgomp.
 """
 
 from __future__ import annotations

@@ -46,7 +46,7 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from mjflex._jit import CACHE_DIR, HAVE_NUMBA, jit
+from mjflex._jit import CACHE_DIR, HAVE_NUMBA, jit, parallel_call
 from mjflex.errors import EngineError
 from mjflex.hydraulics.chamber import cylinder_force
 from mjflex.hydraulics.end_stop import end_stop_slope
@@ -426,7 +426,7 @@ class _Batch:
 
     def steps(self, n: int) -> np.ndarray:
         self.clamped[:] = 0
-        run_steps_batch(self.mjs, self.cylinders, n, self.clamped)
+        parallel_call(run_steps_batch, self.mjs, self.cylinders, n, self.clamped)
         return self.clamped
 
 

@@ -39,7 +39,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mjflex._jit import CACHE_DIR, HAVE_NUMBA, jit
+from mjflex._jit import CACHE_DIR, HAVE_NUMBA, jit, parallel_call
 from mjflex._records import pack
 from mjflex.analytic import ARM_DTYPE
 from mjflex.controllers.backstepping import HYBRID_DTYPE, hybrid_tick
@@ -289,7 +289,7 @@ class ObservedBatch:
         """One control tick of every plant with spool ``commands[b]`` [m]; returns the
         (B, 17) values of :func:`step_observe_batch` (its other arguments) and the clamped
         steps."""
-        step_observe_batch(self._mjs, self._cylinders, self._observe, self._bounds,
-                           self._n_steps, commands, t0, target, prev_tip, rate, u, weights,
-                           self.clamped, self.values)
+        parallel_call(step_observe_batch, self._mjs, self._cylinders, self._observe,
+                      self._bounds, self._n_steps, commands, t0, target, prev_tip, rate, u,
+                      weights, self.clamped, self.values)
         return self.values, self.clamped
