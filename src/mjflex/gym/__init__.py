@@ -8,7 +8,9 @@
   vectorization_mode="vector_entry_point")``);
 - :func:`baseline_policy`, :func:`run_baseline`: the model-based controller acting through the
   env, with its return and settling time (:mod:`mjflex.gym.baseline`);
-- :class:`RecordEpisode`: episodes to ``.rrd`` (:mod:`mjflex.gym.record`).
+- :class:`RecordEpisode`: episodes to ``.rrd`` (:mod:`mjflex.gym.record`);
+- :func:`sb3_vec_env`: the batch as a Stable-Baselines3 ``VecEnv`` (:mod:`mjflex.gym.sb3`,
+  ``pip install 'mjflex[rl]'``).
 
 ::
 
@@ -24,10 +26,11 @@ from mjflex.gym.baseline import BaselinePolicy, EpisodeResult, baseline_policy, 
 from mjflex.gym.config import EPISODE_FIELDS, FlexBoomConfig
 from mjflex.gym.env import OBS_NAMES, FlexBoomEnv, RenderError
 from mjflex.gym.record import RecordEpisode
+from mjflex.gym.sb3 import sb3_vec_env
 from mjflex.gym.vector import FlexBoomVectorEnv
 
 __all__ = ["FlexBoomEnv", "FlexBoomConfig", "FlexBoomVectorEnv", "RenderError",
            "EPISODE_FIELDS", "OBS_NAMES", "BaselinePolicy", "EpisodeResult", "baseline_policy",
-           "run_baseline", "RecordEpisode"]
+           "run_baseline", "RecordEpisode", "sb3_vec_env"]
 
 _register_gym(gymnasium)
