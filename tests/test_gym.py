@@ -216,6 +216,12 @@ def test_termination_at_an_end_stop_and_truncation():
     assert terminated and not truncated and info["end_stop_time"] > 0.0, (k, info)
     error = env.plant.observe().theta - math.radians(80.0)
     assert reward <= -(error**2) * (1000 - k - 1)  # the ticks left pay the tracking cost
+    # and at least the worst tracking error the stroke allows and the full valve (issue 23: a
+    # stochastic policy paid less by crashing when only the tracking cost was charged)
+    h = env.params.hydraulics
+    span = max(h.theta_max - math.radians(80.0), math.radians(80.0) - h.theta_min)
+    assert reward <= -(span**2 + 1e-3) * (1000 - k - 1)
+    assert info["is_success"] is False
     with pytest.raises(RuntimeError, match="call reset"):
         env.step(np.array([0.0]))
     env = FlexBoomEnv(duration=0.005)
@@ -479,3 +485,27 @@ def test_disabled_autoreset_resets_by_mask():
     vec.step(np.zeros((2, 1)))
     with pytest.raises(ValueError, match="reset_mask"):
         vec.reset(options={"reset_mask": np.array([1, 0])})
+
+
+def test_is_success_at_the_end_says_whether_the_boom_is_in_the_targets_band():
+    # the baseline controller settles paper's 30 -> 60 deg move in 1.15 s (README); held still,
+    # the boom stays near 30 deg, far outside the band max(2 % of 30 deg, 0.2 deg)
+    from mjflex.gym import baseline_policy
+
+    env = FlexBoomEnv(preset="paper", duration=2.0)
+    policy = baseline_policy()
+    obs, info = env.reset(seed=0)
+    policy.reset(obs, info)
+    while True:
+        obs, _, terminated, truncated, info = env.step(policy(obs, info))
+        if terminated or truncated:
+            break
+    assert truncated and info["is_success"] is True
+    assert abs(env.plant.observe().theta - math.radians(60.0)) <= math.radians(0.6)
+    env.reset(seed=0)
+    hold = np.array([env.plant.hold_spool / env.params.hydraulics.spool_max])
+    while True:
+        _, _, terminated, truncated, info = env.step(hold)
+        if terminated or truncated:
+            break
+    assert truncated and info["is_success"] is False

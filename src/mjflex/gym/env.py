@@ -25,8 +25,12 @@ without penalising the static sag, which a crane cannot avoid. Defaults w_theta 
 w_vibration = 0.01, w_effort = 1e-3 (1° of error costs as much as a 0.17 m/s tip rate or 55 % of
 the valve). Termination: the cylinder touched an end stop (the plant's ``end_stop_time`` > 0) or
 the simulation failed (``info["failure"]``; the observation is then the last valid one); the
-terminal step also pays its tracking cost for every tick left, so ending an episode early never
-pays. Truncation: at the episode length.
+terminal step also pays, for every tick left, the worst tick the episode could still have had:
+the largest tracking error the stroke allows against the present target, the episode's largest
+tip rate so far and the full valve (a stochastic policy paid less by crashing when only the
+tracking cost was charged, issue 23). Truncation: at the episode length. The last step's info
+carries ``is_success``: not terminated, and θ within max(2 % of the move's step, 0.2°) of the
+target at the end (the band of ``mjflex robustness``).
 
 ``reset(seed=..., options=...)``: options (radians, SI) as the
 :class:`~mjflex.gym.config.FlexBoomConfig` fields :data:`~mjflex.gym.config.EPISODE_FIELDS`, plus
@@ -138,6 +142,10 @@ class FlexBoomEnv(gymnasium.Env):
         schedule = Schedule.of(ep.timeline, self._rate, self._n_ticks)
         self._moves, self._actions = schedule.moves, schedule.actions
         self._target = ep.timeline.moves[0].theta
+        self._move_from = ep.theta0  # where the move to the present target began [rad]
+        h = params.hydraulics
+        self._stroke = (h.theta_min, h.theta_max)
+        self._peak_rate = 0.0  # the largest |ẇ| of the episode so far [m/s]
         self._payload = params.boom.payload
         true = plant.reset(ep.theta0)
         self._stop_time = plant.hydraulic_state[:, STOP_TIME]  # a view: s on a stop, per cylinder
@@ -198,24 +206,37 @@ class FlexBoomEnv(gymnasium.Env):
         e = true.theta - self._target
         rate = (true.tip_deflection - prev.tip_deflection) * self._rate
         cost = wt * e * e + wv * rate * rate + wu * self._u * self._u
+        self._peak_rate = max(self._peak_rate, abs(rate))
         stop = self._stop_time  # == plant.end_stop_time per cylinder, without its reduction
         terminated = self._failure is not None or bool(
             stop[0] > 0.0 if stop.size == 1 else stop.sum() > 0.0)
         truncated = not terminated and k >= self._n_ticks
         if terminated:
-            cost += wt * e * e * max(self._n_ticks - k, 0)
+            cost += self._worst_tick_cost() * max(self._n_ticks - k, 0)
+        success = (not terminated and truncated
+                   and abs(e) <= max(0.02 * abs(self._target - self._move_from),
+                                     math.radians(0.2)))
         if k in self._moves:
-            self._target = self._moves[k]
+            self._move_from, self._target = self._target, self._moves[k]
         if self._failure is None:
             self._reading = self._sensors(true)
             self._obs = self._observe(self._reading)
         extra = None
         if terminated or truncated:
             self._done = True
-            extra = {"end_stop_time": plant.end_stop_time}
+            extra = {"end_stop_time": plant.end_stop_time, "is_success": bool(success)}
             if self._failure is not None:
                 extra["failure"] = str(self._failure)
         return self._obs, -cost, terminated, truncated, extra
+
+    def _worst_tick_cost(self) -> float:
+        """What a tick left after a termination costs: the worst tracking error the stroke
+        allows against the present target, the episode's largest tip rate so far and the full
+        valve, w_theta max(θ_max − θ_t, θ_t − θ_min)² + w_vibration ẇ_peak² + w_effort."""
+        wt, wv, wu = self._w
+        lo, hi = self._stroke
+        span = max(hi - self._target, self._target - lo)
+        return wt * span * span + wv * self._peak_rate * self._peak_rate + wu
 
     def step(self, action: Any):
         self._begin(action)

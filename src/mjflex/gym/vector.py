@@ -72,6 +72,7 @@ class _Lane:
         self.values = np.zeros((n, 11))
         self.target = np.zeros(n)
         self.rate = np.ones(n)
+        self.peak = np.zeros(n)  # the episode's largest |ẇ| [m/s] (FlexBoomEnv._peak_rate)
         self.spool_max = np.zeros(n)
 
 
@@ -255,6 +256,7 @@ class FlexBoomVectorEnv(VectorEnv):
         lane.on[i] = True
         lane.k[i], lane.until[i], lane.u[i] = k, until, env._u
         lane.t[i], lane.target[i], lane.rate[i] = true.t, env._target, env._rate
+        lane.peak[i] = env._peak_rate
         lane.values[i] = true[1:]
 
     def _lane_sync(self, i: int) -> None:
@@ -265,6 +267,7 @@ class FlexBoomVectorEnv(VectorEnv):
             return
         env = self.envs[i]
         env._k, env._u = int(lane.k[i]), float(lane.u[i])
+        env._peak_rate = float(lane.peak[i])
         env._true = Observation(float(lane.t[i]), *lane.values[i].tolist())
         env._obs = self._obs[i].copy()
         lane.on[i] = False
@@ -302,6 +305,8 @@ class FlexBoomVectorEnv(VectorEnv):
             i = idx[j]
             lane.k[i] += 1
             lane.u[i] = u[j]
+            tip_rate = np.abs(values[j, 4] - lane.values[i, 4]) * lane.rate[i]
+            lane.peak[i] = np.maximum(lane.peak[i], tip_rate)
             lane.t[i] = values[j, OB.TIME]
             lane.values[i] = values[j, :11]
             self._obs[i, 0], self._obs[i, 1] = values[j, 0], values[j, 4]
