@@ -15,7 +15,7 @@ import numpy as np
 from mjflex.gym import FlexBoomEnv, FlexBoomVectorEnv, run_baseline
 
 CASES = (("paper", "backstepping"), ("paper", "sliding-mode"), ("realistic", "crane"),
-         ("realistic", "backstepping"))
+         ("realistic", "backstepping"), ("mobile", "crane"), ("mobile", "backstepping"))
 
 
 def main() -> None:
