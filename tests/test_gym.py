@@ -326,12 +326,26 @@ def test_batched_lane_rows_equal_sync_vector_env(mode, dtype):
         for x, y in zip(r1[:4], r2[:4], strict=True):
             np.testing.assert_array_equal(x, y, err_msg=f"step {k}")
         np.testing.assert_array_equal(r1[4]["t"], r2[4]["t"], err_msg=f"step {k}")
+        _assert_same_reward_terms(r1[4], r2[4], f"step {k}")
+        _assert_same_reward_terms(r1[4].get("final_info", {}), r2[4].get("final_info", {}),
+                                  f"step {k}, final info")
         terminated += int(r1[2][0])
         truncated += int(r1[3][1:].sum())
         lane_ticks += int(vec._lane.on.sum())
     # crane 0 hit its end stop in several episodes, the others ran to the end, and most
     # ticks were booked by the lane
     assert terminated >= 3 and truncated >= 3 and lane_ticks > 400
+
+
+def _assert_same_reward_terms(ours: dict, theirs: dict, where: str) -> None:
+    """The reward's terms (and their masks) of two vector infos are the same."""
+    from mjflex.gym.env import REWARD_TERMS
+
+    for name in (*REWARD_TERMS, "reward_termination", "is_success"):
+        assert (name in ours) == (name in theirs), (where, name)
+        if name in ours:
+            np.testing.assert_array_equal(ours["_" + name], theirs["_" + name], err_msg=where)
+            np.testing.assert_array_equal(ours[name], theirs[name], err_msg=where)
 
 
 def test_batched_lane_failures_equal_sync_vector_env():
@@ -509,3 +523,20 @@ def test_is_success_at_the_end_says_whether_the_boom_is_in_the_targets_band():
         if terminated or truncated:
             break
     assert truncated and info["is_success"] is False
+
+
+def test_the_reward_terms_in_info_sum_to_the_reward():
+    env = FlexBoomEnv(preset="realistic", theta0=math.radians(88.0),
+                      theta_target=math.radians(80.0), duration=1.0)
+    env.reset(seed=0)
+    rng = np.random.default_rng(1)
+    for _ in range(1000):
+        _, reward, terminated, truncated, info = env.step(rng.uniform(0.5, 1.0, 1))
+        total = sum(info[name] for name in ("reward_tracking", "reward_vibration",
+                                            "reward_effort", "reward_termination")
+                    if name in info)
+        assert total == pytest.approx(reward, rel=1e-12, abs=1e-15)
+        assert info["reward_tracking"] <= 0 and info["reward_effort"] < 0
+        if terminated or truncated:
+            break
+    assert terminated and info["reward_termination"] < 0  # driven onto the upper end stop

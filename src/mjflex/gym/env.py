@@ -40,8 +40,11 @@ target at the end (the band of ``mjflex robustness``).
 control_rate with the sensors on, else 1), ``initial`` (one more reading, a controller's
 ``Setup.initial``), ``hold_spool`` [m], ``params`` (the episode's :class:`~mjflex.params.Params`,
 its ``seed`` the sensor seed), ``preset``, ``theta0``, ``timeline``, ``duration``, ``payload``,
-``beta_e``. Step info: ``t`` (the plant's time [s]), and at the episode's end ``end_stop_time`` [s]
-(and ``failure``).
+``beta_e``. Step info: ``t`` (the plant's time [s]), the reward's terms
+(:data:`REWARD_TERMS`: ``reward_tracking`` −w_theta e², ``reward_vibration`` −w_vibration ẇ²,
+``reward_effort`` −w_effort u²; with ``reward_termination``, the ticks left, they sum to the
+reward up to rounding), and at the episode's end ``end_stop_time`` [s], ``is_success`` (and
+``failure``, ``reward_termination``).
 
 Rendering (``render_mode="rgb_array"``): ``mujoco.Renderer`` with MuJoCo's GL backend
 (``MUJOCO_GL``); on Linux with ``MUJOCO_GL`` unset and no display, EGL, else OSMesa, found by
@@ -72,9 +75,11 @@ from mjflex.plants.sensors import SensorModel
 from mjflex.recorder import Recorder
 from mjflex.rollout import Schedule, Trajectory
 
-__all__ = ["FlexBoomEnv", "RenderError", "OBS_NAMES"]
+__all__ = ["FlexBoomEnv", "RenderError", "OBS_NAMES", "REWARD_TERMS"]
 
 OBS_NAMES = ("theta", "tip_deflection", "p1", "p2", "theta_target")
+# each step's info: the reward's terms, −w_theta e², −w_vibration ẇ², −w_effort u²
+REWARD_TERMS = ("reward_tracking", "reward_vibration", "reward_effort")
 PRESSURE_BOUND = 1.0e10  # Pa
 _FRAME_RATE = 50.0  # Hz: boom frames kept for a recording's 3-D view
 
@@ -205,14 +210,18 @@ class FlexBoomEnv(gymnasium.Env):
         wt, wv, wu = self._w
         e = true.theta - self._target
         rate = (true.tip_deflection - prev.tip_deflection) * self._rate
-        cost = wt * e * e + wv * rate * rate + wu * self._u * self._u
+        tracking, vibration, effort = wt * e * e, wv * rate * rate, wu * self._u * self._u
+        self._terms = (-tracking, -vibration, -effort)
+        cost = tracking + vibration + effort
         self._peak_rate = max(self._peak_rate, abs(rate))
         stop = self._stop_time  # == plant.end_stop_time per cylinder, without its reduction
         terminated = self._failure is not None or bool(
             stop[0] > 0.0 if stop.size == 1 else stop.sum() > 0.0)
         truncated = not terminated and k >= self._n_ticks
+        left = 0.0
         if terminated:
-            cost += self._worst_tick_cost() * max(self._n_ticks - k, 0)
+            left = self._worst_tick_cost() * max(self._n_ticks - k, 0)
+            cost += left
         success = (not terminated and truncated
                    and abs(e) <= max(0.02 * abs(self._target - self._move_from),
                                      math.radians(0.2)))
@@ -225,6 +234,8 @@ class FlexBoomEnv(gymnasium.Env):
         if terminated or truncated:
             self._done = True
             extra = {"end_stop_time": plant.end_stop_time, "is_success": bool(success)}
+            if terminated:
+                extra["reward_termination"] = -left
             if self._failure is not None:
                 extra["failure"] = str(self._failure)
         return self._obs, -cost, terminated, truncated, extra
@@ -243,7 +254,7 @@ class FlexBoomEnv(gymnasium.Env):
         stepper = self.plant.stepper
         obs, reward, terminated, truncated, extra = self._end(
             stepper.steps(self._n_steps, stepper.spool))
-        info = {"t": self._true.t}
+        info = {"t": self._true.t, **dict(zip(REWARD_TERMS, self._terms, strict=True))}
         if extra:
             info.update(extra)
         return obs.copy(), reward, terminated, truncated, info

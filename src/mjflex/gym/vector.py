@@ -50,7 +50,7 @@ from gymnasium.vector.utils import batch_space
 
 from mjflex.errors import ActionError, ParameterError
 from mjflex.gym.config import FlexBoomConfig
-from mjflex.gym.env import FlexBoomEnv
+from mjflex.gym.env import REWARD_TERMS, FlexBoomEnv
 from mjflex.interface import Observation
 
 __all__ = ["FlexBoomVectorEnv"]
@@ -144,6 +144,8 @@ class FlexBoomVectorEnv(VectorEnv):
         envs, mode, lane = self.envs, self.autoreset_mode, self._lane
         infos: dict[str, Any] = {}
         times = np.full(self.num_envs, np.nan)  # info["t"]: each sub-env's plant time [s]
+        terms = self._terms = np.zeros((len(REWARD_TERMS), self.num_envs))  # the reward's
+        has_terms = self._has_terms = np.zeros(self.num_envs, dtype=np.bool_)  # terms, info
         batched = self._batched()
         live, python = [], []
         for i, env in enumerate(envs):
@@ -176,18 +178,26 @@ class FlexBoomVectorEnv(VectorEnv):
                 (self._obs[i], self._rewards[i], self._terminations[i], self._truncations[i],
                  extra) = end
                 times[i] = env._true.t
+                terms[:, i], has_terms[i] = env._terms, True
                 if extra is None:
                     self._lane_enter(i)
                     continue
                 if mode is AutoresetMode.SAME_STEP:
+                    has_terms[i] = False  # the ending step's info is the final info
+                    final = {"t": times[i], **dict(zip(REWARD_TERMS, env._terms, strict=True)),
+                             **extra}
                     infos = self._add_info(infos, {"final_obs": self._obs[i].copy(),
-                                                   "final_info": {"t": times[i], **extra}}, i)
+                                                   "final_info": final}, i)
                     self._obs[i], info = env.reset()
                     self._lane_enter(i)
                     infos = self._add_reset_info(infos, info, i, times)
                 else:
                     infos = self._add_info(infos, extra, i)
         infos["t"], infos["_t"] = times, ~np.isnan(times)
+        if has_terms.any():  # as SyncVectorEnv gathers them: 0 where a sub-env has none
+            for row, name in enumerate(REWARD_TERMS):
+                infos[name] = np.where(has_terms, terms[row], 0.0)
+                infos["_" + name] = has_terms.copy()
         done = self._terminations | self._truncations
         self._autoreset = done if mode is not AutoresetMode.SAME_STEP else np.zeros_like(done)
         return (self._obs.copy(), self._rewards.copy(), self._terminations.copy(),
@@ -305,8 +315,14 @@ class FlexBoomVectorEnv(VectorEnv):
             i = idx[j]
             lane.k[i] += 1
             lane.u[i] = u[j]
-            tip_rate = np.abs(values[j, 4] - lane.values[i, 4]) * lane.rate[i]
-            lane.peak[i] = np.maximum(lane.peak[i], tip_rate)
+            e = values[j, 0] - lane.target[i]
+            tip_rate = (values[j, 4] - lane.values[i, 4]) * lane.rate[i]
+            lane.peak[i] = np.maximum(lane.peak[i], np.abs(tip_rate))
+            w = self._weights
+            self._terms[0, i] = -(w[0] * e * e)
+            self._terms[1, i] = -(w[1] * tip_rate * tip_rate)
+            self._terms[2, i] = -(w[2] * u[j] * u[j])
+            self._has_terms[i] = True
             lane.t[i] = values[j, OB.TIME]
             lane.values[i] = values[j, :11]
             self._obs[i, 0], self._obs[i, 1] = values[j, 0], values[j, 4]
