@@ -540,3 +540,27 @@ def test_the_reward_terms_in_info_sum_to_the_reward():
         if terminated or truncated:
             break
     assert terminated and info["reward_termination"] < 0  # driven onto the upper end stop
+
+
+def test_randomize_draws_the_start_and_the_target_over_the_stroke():
+    from mjflex.gym.config import RANDOM_MARGIN
+
+    env = FlexBoomEnv(preset="realistic", randomize=True, duration=0.01)
+    starts, targets = [], []
+    env.reset(seed=3)
+    h = env.params.hydraulics
+    for _ in range(60):
+        _, info = env.reset()
+        starts.append(info["theta0"])
+        targets.append(info["timeline"].moves[0].theta)
+    low, high = h.theta_min + RANDOM_MARGIN, h.theta_max - RANDOM_MARGIN
+    for values in (starts, targets):
+        assert low <= min(values) and max(values) <= high
+        # 60 uniform draws over 71 deg: the extreme ones within 10 deg of the ends
+        assert min(values) < low + math.radians(10) and max(values) > high - math.radians(10)
+    # what is given is kept
+    _, info = env.reset(options={"theta0": 0.6, "theta_target": 1.2})
+    assert info["theta0"] == 0.6 and info["timeline"].moves[0].theta == 1.2
+    # and the draws repeat with the seed
+    a = [FlexBoomEnv(randomize=True).reset(seed=11)[1]["theta0"] for _ in range(2)]
+    assert a[0] == a[1]

@@ -31,6 +31,7 @@ __all__ = ["FlexBoomConfig", "EPISODE_FIELDS"]
 EPISODE_FIELDS = ("preset", "payload", "beta_e", "theta0", "theta_target", "duration",
                   "scenario", "randomize", "overrides")
 _DEFAULTS = {"theta0": math.radians(30.0), "theta_target": math.radians(60.0), "duration": 5.0}
+RANDOM_MARGIN = math.radians(2.0)  # rad: randomised starts and targets stay this far inside
 
 
 @dataclass(frozen=True)
@@ -46,7 +47,9 @@ class FlexBoomConfig:
     length; None: the scenario's, else 5 s), ``scenario`` (a :class:`~mjflex.timeline.Timeline`,
     a :class:`~mjflex.timeline.Scenario` or a TOML path: moves reach the observation's target at
     their ticks, events the plant), ``randomize`` (payload and β_e uniform over Table 1's ranges,
-    :mod:`mjflex.table1`, drawn from the env's RNG each reset). Reward weights (module
+    :mod:`mjflex.table1`, and the start and the target uniform over the stroke,
+    :data:`RANDOM_MARGIN` inside its ends, where neither the options, the configuration nor a
+    scenario gives them; drawn from the env's RNG each reset). Reward weights (module
     docstring): ``w_theta`` [1/rad²], ``w_vibration`` [s²/m²], ``w_effort`` [-]. ``dtype`` of
     both spaces, ``compiled`` (the plant's engine,
     :class:`~mjflex.plants.mujoco_plant.MujocoPlant`), ``render_size`` (height, width) [px]."""
@@ -160,10 +163,25 @@ def _resolve_episode(config: FlexBoomConfig, options: Mapping[str, Any],
             return from_scenario if from_scenario is not None else _DEFAULTS[name]
         return _number(where(name), value)
 
-    theta0 = angle_or_time("theta0", scenario.theta0 if scenario is not None else None)
+    drawn: dict[str, float] = {}
+    if randomize and rng is not None:
+        # the start and the target uniform over the stroke, RANDOM_MARGIN inside its ends,
+        # where neither the options, the configuration nor a scenario gives them
+        h = params.hydraulics
+        low, high = h.theta_min + RANDOM_MARGIN, h.theta_max - RANDOM_MARGIN
+        for name in ("theta0", "theta_target"):
+            value = float(rng.uniform(low, high))
+            from_scenario = scenario is not None and (
+                scenario.theta0 is not None if name == "theta0" else True)
+            if get(name) is None and not from_scenario:
+                drawn[name] = value
+    theta0 = drawn["theta0"] if "theta0" in drawn else angle_or_time(
+        "theta0", scenario.theta0 if scenario is not None else None)
     duration = angle_or_time("duration", scenario.duration if scenario is not None else None)
     timeline = scenario.timeline if scenario is not None else None
-    if get("theta_target") is not None or timeline is None:
+    if "theta_target" in drawn:
+        timeline = single_move(drawn["theta_target"])
+    elif get("theta_target") is not None or timeline is None:
         target = angle_or_time("theta_target", None)
         timeline = (single_move(target) if timeline is None else dataclasses.replace(
             timeline, moves=(Move(0.0, target), *timeline.moves[1:])))
