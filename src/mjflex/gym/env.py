@@ -25,10 +25,13 @@ without penalising the static sag, which a crane cannot avoid. Defaults w_theta 
 w_vibration = 0.01, w_effort = 1e-3 (1° of error costs as much as a 0.17 m/s tip rate or 55 % of
 the valve). Termination: the cylinder touched an end stop (the plant's ``end_stop_time`` > 0) or
 the simulation failed (``info["failure"]``; the observation is then the last valid one); the
-terminal step also pays, for every tick left, the worst tick the episode could still have had:
-the largest tracking error the stroke allows against the present target, the episode's largest
-tip rate so far and the full valve (a stochastic policy paid less by crashing when only the
-tracking cost was charged, issue 23). Truncation: at the episode length. The last step's info
+terminal step also pays, for every tick left, the largest tracking error the stroke allows
+against the present target, the full valve, and the episode's mean vibration cost per tick
+before the terminal one (an end stop's impact is not a tick left): no tick of a continued
+episode tracks or spends worse, and its vibration costs what it has cost on average (a
+stochastic policy paid less by crashing when only the tracking cost was charged, issue 23;
+the episode's peak tip rate instead gave returns of −1e5 to −3e6 for the baselines' crashes
+on randomised paper episodes). Truncation: at the episode length. The last step's info
 carries ``is_success``: not terminated, and θ within max(2 % of the move's step, 0.2°) of the
 target at the end (the band of ``mjflex robustness``).
 
@@ -150,7 +153,7 @@ class FlexBoomEnv(gymnasium.Env):
         self._move_from = ep.theta0  # where the move to the present target began [rad]
         h = params.hydraulics
         self._stroke = (h.theta_min, h.theta_max)
-        self._peak_rate = 0.0  # the largest |ẇ| of the episode so far [m/s]
+        self._vibration_sum = 0.0  # Σ w_vibration ẇ² over the episode's ticks so far
         self._payload = params.boom.payload
         true = plant.reset(ep.theta0)
         self._stop_time = plant.hydraulic_state[:, STOP_TIME]  # a view: s on a stop, per cylinder
@@ -213,15 +216,15 @@ class FlexBoomEnv(gymnasium.Env):
         tracking, vibration, effort = wt * e * e, wv * rate * rate, wu * self._u * self._u
         self._terms = (-tracking, -vibration, -effort)
         cost = tracking + vibration + effort
-        self._peak_rate = max(self._peak_rate, abs(rate))
         stop = self._stop_time  # == plant.end_stop_time per cylinder, without its reduction
         terminated = self._failure is not None or bool(
             stop[0] > 0.0 if stop.size == 1 else stop.sum() > 0.0)
         truncated = not terminated and k >= self._n_ticks
         left = 0.0
-        if terminated:
+        if terminated:  # the ticks before this one: an end stop's impact is no tick left
             left = self._worst_tick_cost() * max(self._n_ticks - k, 0)
             cost += left
+        self._vibration_sum += vibration
         success = (not terminated and truncated
                    and abs(e) <= max(0.02 * abs(self._target - self._move_from),
                                      math.radians(0.2)))
@@ -242,12 +245,14 @@ class FlexBoomEnv(gymnasium.Env):
 
     def _worst_tick_cost(self) -> float:
         """What a tick left after a termination costs: the worst tracking error the stroke
-        allows against the present target, the episode's largest tip rate so far and the full
-        valve, w_theta max(θ_max − θ_t, θ_t − θ_min)² + w_vibration ẇ_peak² + w_effort."""
-        wt, wv, wu = self._w
+        allows against the present target, the full valve and the episode's mean vibration
+        cost per tick before this one, w_theta max(θ_max − θ_t, θ_t − θ_min)² + w_effort +
+        Σ w_vibration ẇ² / (k − 1)."""
+        wt, _, wu = self._w
         lo, hi = self._stroke
         span = max(hi - self._target, self._target - lo)
-        return wt * span * span + wv * self._peak_rate * self._peak_rate + wu
+        ticks = self._k - 1
+        return wt * span * span + wu + (self._vibration_sum / ticks if ticks > 0 else 0.0)
 
     def step(self, action: Any):
         self._begin(action)

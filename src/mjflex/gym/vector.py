@@ -72,7 +72,7 @@ class _Lane:
         self.values = np.zeros((n, 11))
         self.target = np.zeros(n)
         self.rate = np.ones(n)
-        self.peak = np.zeros(n)  # the episode's largest |ẇ| [m/s] (FlexBoomEnv._peak_rate)
+        self.vibration = np.zeros(n)  # Σ w_vibration ẇ² so far (FlexBoomEnv._vibration_sum)
         self.spool_max = np.zeros(n)
 
 
@@ -266,7 +266,7 @@ class FlexBoomVectorEnv(VectorEnv):
         lane.on[i] = True
         lane.k[i], lane.until[i], lane.u[i] = k, until, env._u
         lane.t[i], lane.target[i], lane.rate[i] = true.t, env._target, env._rate
-        lane.peak[i] = env._peak_rate
+        lane.vibration[i] = env._vibration_sum
         lane.values[i] = true[1:]
 
     def _lane_sync(self, i: int) -> None:
@@ -277,7 +277,7 @@ class FlexBoomVectorEnv(VectorEnv):
             return
         env = self.envs[i]
         env._k, env._u = int(lane.k[i]), float(lane.u[i])
-        env._peak_rate = float(lane.peak[i])
+        env._vibration_sum = float(lane.vibration[i])
         env._true = Observation(float(lane.t[i]), *lane.values[i].tolist())
         env._obs = self._obs[i].copy()
         lane.on[i] = False
@@ -317,10 +317,11 @@ class FlexBoomVectorEnv(VectorEnv):
             lane.u[i] = u[j]
             e = values[j, 0] - lane.target[i]
             tip_rate = (values[j, 4] - lane.values[i, 4]) * lane.rate[i]
-            lane.peak[i] = np.maximum(lane.peak[i], np.abs(tip_rate))
             w = self._weights
+            vibration = w[1] * tip_rate * tip_rate
+            lane.vibration[i] += vibration
             self._terms[0, i] = -(w[0] * e * e)
-            self._terms[1, i] = -(w[1] * tip_rate * tip_rate)
+            self._terms[1, i] = -vibration
             self._terms[2, i] = -(w[2] * u[j] * u[j])
             self._has_terms[i] = True
             lane.t[i] = values[j, OB.TIME]
