@@ -24,13 +24,13 @@ import gymnasium
 from mjflex import _register_gym
 from mjflex.gym.baseline import BaselinePolicy, EpisodeResult, baseline_policy, run_baseline
 from mjflex.gym.config import EPISODE_FIELDS, FlexBoomConfig
-from mjflex.gym.env import OBS_NAMES, FlexBoomEnv, RenderError
+from mjflex.gym.env import OBS_NAMES, REWARD_TERMS, FlexBoomEnv, RenderError
 from mjflex.gym.record import RecordEpisode
 from mjflex.gym.sb3 import sb3_vec_env
 from mjflex.gym.vector import FlexBoomVectorEnv
 
 __all__ = ["FlexBoomEnv", "FlexBoomConfig", "FlexBoomVectorEnv", "RenderError",
-           "EPISODE_FIELDS", "OBS_NAMES", "BaselinePolicy", "EpisodeResult", "baseline_policy",
-           "run_baseline", "RecordEpisode", "sb3_vec_env"]
+           "EPISODE_FIELDS", "OBS_NAMES", "REWARD_TERMS", "BaselinePolicy", "EpisodeResult",
+           "baseline_policy", "run_baseline", "RecordEpisode", "sb3_vec_env"]
 
 _register_gym(gymnasium)
