@@ -5,7 +5,8 @@
 For each (preset, controller) of the README's table: the nominal episode (``FlexBoomEnv(preset=
 ...)``, 5 s, 30° -> 60°, seed 0) and a randomised batch of 16 episodes
 (``FlexBoomVectorEnv(16, preset=..., randomize=True)``, seed 0: payload and β_e uniform over
-Table 1's ranges), each episode's return and settling time (mjflex.gym.run_baseline).
+Table 1's ranges, start and target over the stroke), each episode's return and settling time
+(mjflex.gym.run_baseline).
 """
 
 from __future__ import annotations

@@ -76,3 +76,27 @@ def test_ppo_runs_on_the_hand_over_and_sb3s_checker_passes_the_env():
     venv.set_attr("log", True, indices=1)
     assert venv.get_attr("log") == [False, True]
     assert venv.env_method("close_renderer") == [None, None]
+
+
+def test_the_hand_over_refuses_bad_actions_calls_and_arguments_clearly():
+    pytest.importorskip("stable_baselines3")
+    from mjflex.errors import ActionError, ParameterError
+    from mjflex.gym import sb3_vec_env
+
+    venv = sb3_vec_env(3, preset="paper", duration=0.01)
+    venv.reset()
+    for bad in (np.zeros((4, 1)), np.zeros((1, 3)), np.zeros((3, 2)), [[True]] * 3,
+                np.array([["0.5"]] * 3)):
+        with pytest.raises(ActionError, match="shape \\(3, 1\\)"):
+            venv.step(bad)
+    with pytest.raises(ParameterError, match="use this VecEnv's reset"):
+        venv.env_method("reset", seed=3, indices=[1])
+    with pytest.raises(ParameterError, match="FlexBoomConfig"):
+        sb3_vec_env(2, "paper")
+    with pytest.raises(ParameterError, match="parallel"):
+        sb3_vec_env(2, parallel="no")
+    # info values are Python scalars, as DummyVecEnv gives them
+    for _ in range(10):
+        _, _, dones, infos = venv.step(np.zeros((3, 1), dtype=np.float32))
+    assert dones.all() and type(infos[0]["is_success"]) is bool
+    assert type(infos[0]["reward_tracking"]) is float

@@ -13,11 +13,14 @@ crane in one call), with the conventions SB3's own ``DummyVecEnv`` keeps:
 - ``seed(s)`` seeds env i with s + i at the next ``reset``, per-env ``reset`` options are kept
   as ``VecEnv`` keeps them;
 - ``get_attr``, ``set_attr``, ``env_method`` reach the sub-envs (:class:`~mjflex.gym.
-  FlexBoomEnv`); between steps their attributes are current except the tick count and the
-  last observation while the batch books plain ticks on its arrays (:mod:`mjflex.gym.vector`):
-  call their methods between steps, not their ``step``.
+  FlexBoomEnv`); while the batch books plain ticks on its arrays (:mod:`mjflex.gym.vector`)
+  their tick count, last action, last observation and running vibration sum are the batch's,
+  not theirs. ``env_method`` refuses ``step`` and ``reset``: the batch steps and resets them
+  (``reset()`` of this env, its ``seed`` and options).
 
-The spaces are float32 unless ``dtype`` is given (SB3 warns about float64 actions).
+The spaces are float32 unless ``dtype`` is given or a ``config`` is passed (its ``dtype``
+stands; SB3 warns about float64 actions). Info values are Python scalars, as SB3's
+``DummyVecEnv`` gives them.
 
 ::
 
@@ -59,7 +62,8 @@ def _rows(infos: dict[str, Any], n: int) -> list[dict[str, Any]]:
         mask = infos.get("_" + key)
         for i in range(n):
             if mask is None or mask[i]:
-                rows[i][key] = values[i]
+                value = values[i]
+                rows[i][key] = value.item() if isinstance(value, np.generic) else value
     return rows
 
 
@@ -70,6 +74,11 @@ def sb3_vec_env(num_envs: int, config: FlexBoomConfig | None = None, *, parallel
     :class:`~mjflex.gym.FlexBoomVectorEnv`. ImportError naming the extra when SB3 is
     missing."""
     base = _base()
+    if config is not None and not isinstance(config, FlexBoomConfig):
+        raise ParameterError(f"config must be a FlexBoomConfig or None, got {config!r} (give "
+                             "its fields by name: sb3_vec_env(8, preset='paper'))")
+    if not isinstance(parallel, (bool, np.bool_)):
+        raise ParameterError(f"parallel must be True or False, got {parallel!r}")
     if "autoreset_mode" in fields:
         raise ParameterError("sb3_vec_env resets an ended episode within its step, as SB3 "
                              "expects: autoreset_mode is not an option here")
@@ -110,7 +119,7 @@ def sb3_vec_env(num_envs: int, config: FlexBoomConfig | None = None, *, parallel
             return obs
 
         def step_async(self, actions: np.ndarray) -> None:
-            self._actions = np.asarray(actions, dtype=float).reshape(self.num_envs, 1)
+            self._actions = actions  # checked by the batch's step (shape (n, 1), numbers)
 
         def step_wait(self):
             obs, rewards, terminated, truncated, infos = self.venv.step(self._actions)
@@ -146,6 +155,10 @@ def sb3_vec_env(num_envs: int, config: FlexBoomConfig | None = None, *, parallel
 
         def env_method(self, method_name: str, *method_args: Any, indices: Any = None,
                        **method_kwargs: Any) -> list[Any]:
+            if method_name in ("step", "reset"):
+                raise ParameterError(f"env_method({method_name!r}) would step or reset a "
+                                     f"sub-env behind the batch's back: use this VecEnv's "
+                                     f"{method_name}() (seed() and set_options() first)")
             return [getattr(env, method_name)(*method_args, **method_kwargs)
                     for env in self._targets(indices)]
 
