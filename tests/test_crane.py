@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 from mjflex.controllers.crane import CraneConfig, plan_move, spool_for_velocity
-from mjflex.hydraulics.sizing import luff_velocity
 from mjflex.presets import preset_params
 from mjflex.robustness import CLASSES, judge, suite
 from mjflex.simulate import run_batch
@@ -33,14 +32,29 @@ def test_a_plan_is_rest_to_rest_within_its_speed_and_acceleration(cap):
 @pytest.mark.parametrize("velocity", [0.2, 0.01, -0.01, -0.2])
 @pytest.mark.parametrize("force", [2e4, 8e4])
 def test_the_flow_inversion_inverts_the_valves_steady_speed(preset, velocity, force):
-    # independent forward law: sizing.luff_velocity, the steady piston speed of a valve opened
-    # k_q x against force F with its meter-out land r x wider (Eqs. 14-19), no leakage, no
-    # counterbalance valve (realistic's r is 3)
+    # independent: the orifice equations (Eq. 14) at the opening it returns, the meter-in land
+    # k x and the meter-out land r k x (realistic's r is 3), with continuity A v = Q at both
+    # chambers and the force balance P1 A_bore − P2 A_rod = F (Eq. 19); no leakage, no
+    # counterbalance valve. Where the filling chamber would fall below tank it sits at tank
+    # and the meter-out land alone passes the flow.
     hyd = preset_params(preset).replace(leakage=0.0, counterbalance=False).hydraulics
-    x = spool_for_velocity(velocity, force, 0.0, 0.0, hyd)
-    v = luff_velocity(force, hyd.flow_gain * abs(x), hyd.supply_pressure, hyd.tank_pressure,
-                      hyd.area_bore, hyd.area_rod, velocity > 0, hyd.meter_out_ratio)
-    assert v == pytest.approx(velocity, rel=1e-12)
+    a1, a2, k, r = hyd.area_bore, hyd.area_rod, hyd.flow_gain, hyd.meter_out_ratio
+    ps, pr = hyd.supply_pressure, hyd.tank_pressure
+    x = abs(spool_for_velocity(velocity, force, 0.0, 0.0, hyd))
+    q1, q2 = a1 * abs(velocity), a2 * abs(velocity)  # the swept flows
+    if velocity > 0:  # bore filled through k x, rod emptied through r k x
+        p1, p2 = ps - (q1 / (k * x)) ** 2, pr + (q2 / (r * k * x)) ** 2
+        if p1 < pr:
+            assert q2 == pytest.approx(r * k * x * math.sqrt((pr * a1 - force) / a2 - pr),
+                                       rel=1e-9)
+            return
+    else:  # rod filled through k x, bore emptied through r k x
+        p1, p2 = pr + (q1 / (r * k * x)) ** 2, ps - (q2 / (k * x)) ** 2
+        if p2 < pr:
+            assert q1 == pytest.approx(r * k * x * math.sqrt((force + pr * a2) / a1 - pr),
+                                       rel=1e-9)
+            return
+    assert p1 * a1 - p2 * a2 == pytest.approx(force, rel=1e-9)
 
 
 @pytest.mark.parametrize("preset", ["realistic", "mobile"])

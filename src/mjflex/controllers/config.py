@@ -382,6 +382,24 @@ class CraneConfig(ControllerConfig):
     hold_exit: float = 1.4e-3  # rad: a hold controls again beyond this error (0.08 deg)
     hold_rate: float = 3.5e-3  # rad/s: the boom still enough to hold (0.2 deg/s)
 
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                continue
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"crane option {f.name} must be a finite number >= 0, got "
+                                 f"{value!r}")
+        for name in ("speed_margin", "load_factor", "pressure_filter_hz", "theta_filter_hz"):
+            if getattr(self, name) <= 0.0:
+                raise ValueError(f"crane option {name} must be > 0, got {getattr(self, name)}")
+        for name in ("speed_margin", "lift_decel_floor"):
+            if getattr(self, name) > 1.0:
+                raise ValueError(f"crane option {name} must be <= 1, got {getattr(self, name)}")
+        if self.hold_exit < self.hold_enter:
+            raise ValueError(f"crane option hold_exit ({self.hold_exit}) must be >= hold_enter "
+                             f"({self.hold_enter})")
+
 
 def configure(config_type: type[C], config: C | None, options: dict[str, Any]) -> C:
     """``config`` (or ``config_type()``) with ``options`` applied, names checked."""

@@ -70,6 +70,7 @@ from mjflex.hydraulics.geometry import (
     oil_column_stiffness,
 )
 from mjflex.hydraulics.relief import counterbalance_factor
+from mjflex.hydraulics.sizing import luff_velocity
 from mjflex.interface import Observation
 from mjflex.params import Params
 
@@ -89,9 +90,9 @@ def spool_for_velocity(velocity: float, force: float, p1: float, p2: float, hyd:
     - Otherwise both lands at steady flow, the meter-out land ``meter_out_ratio`` r times the
       meter-in's: extending, A_bore v = k x √(P_s − P1), A_rod v = r k x √(P2 − P_r), with
       P1 A_bore − P2 A_rod = F, give x = v √((A_bore³ + A_rod³ / r²)/(A_bore P_s − A_rod P_r
-      − F)) / k; retracting mirrors it. Where that would take the filling chamber below tank
-      (an overrunning load) it cavitates and the meter-out land alone sets the speed, as in
-      :func:`~mjflex.hydraulics.sizing.luff_velocity`.
+      − F)) / k; retracting mirrors it; where that would take the filling chamber below tank
+      (an overrunning load) it cavitates and the meter-out land alone sets the speed: the
+      inverse of :func:`~mjflex.hydraulics.sizing.luff_velocity` (linear in the opening).
 
     The cylinder's leakage L = C_im (P1 − P2) asks chamber 1 for L more and chamber 2 for L
     less; it enters as the velocity v_L = L (A_bore + A_rod)/(A_bore² + A_rod²) that passes
@@ -114,28 +115,11 @@ def _spool_for_velocity(velocity, force, p1, p2, a1, a2, k, ps, pr, leakage, spo
     if compensated != 0.0 or (v < 0.0 and counterbalance != 0.0):
         return meter_in_opening(velocity, p1, p2, a1, a2, k, ps, pr, leakage, spool_max,
                                 compensated, compensator_dp)
-    r = meter_out_ratio
-    if v >= 0.0:
-        head = a1 * ps - a2 * pr - force
-        if head <= 0.0:
-            return spool_max
-        per = math.sqrt(head / (a1**3 + a2**3 / (r * r)))  # speed per k x
-        if ps - (a1 * per) ** 2 >= pr:
-            return v / (k * per)
-        # the bore would fall below tank (a pulling load): the rod's meter-out land alone
-        p_out, a_out = (pr * a1 - force) / a2, a2
-    else:
-        head = force + a2 * ps - a1 * pr
-        if head <= 0.0:
-            return -spool_max
-        per = math.sqrt(head / (a1**3 / (r * r) + a2**3))
-        if ps - (a2 * per) ** 2 >= pr:
-            return v / (k * per)
-        # the rod side would fall below tank (the load runs ahead): the bore's meter-out alone
-        p_out, a_out = (force + pr * a2) / a1, a1
-    if p_out <= pr:
+    # the forward law's speed per metre of opening (linear in the opening), inverted
+    s = abs(luff_velocity(force, k, ps, pr, a1, a2, v >= 0.0, meter_out_ratio))
+    if s <= 0.0:
         return math.copysign(spool_max, v)
-    return max(-spool_max, min(spool_max, v * a_out / (r * k * math.sqrt(p_out - pr))))
+    return v / s
 
 
 # The controller's constants as the compiled law reads them (CraneController.record), SI units.
