@@ -193,3 +193,12 @@ def test_a_plan_asks_no_more_force_than_the_cylinder_has(preset, move):
         weight = moment * math.cos(th) / y_t + (1 if extend else -1) * h.friction_coulomb
         headroom = (h.area_bore * p_top - h.area_rod * h.tank_pressure - weight) * y_t
         assert inertia * abs(acc) <= headroom
+
+
+@pytest.mark.parametrize("change", [{"lam": -1.0}, {"lift_decel": float("nan")},
+                                    {"lift_decel_floor": 2.0}, {"speed_margin": 0.0},
+                                    {"hold_exit": 1e-4}, {"command_filter_hz": float("inf")}])
+def test_bad_crane_option_values_are_refused(change):
+    name = next(iter(change))
+    with pytest.raises(ValueError, match=name):
+        CraneConfig().replace(**change)

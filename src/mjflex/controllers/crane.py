@@ -297,9 +297,12 @@ class CraneController:
     >>> from mjflex.controllers.crane import CraneController
     >>> from mjflex.plants import MujocoPlant
     >>> from mjflex.presets import preset_params
+    >>> from mjflex.belief import default_belief
     >>> from mjflex.rollout import rollout
-    >>> traj = rollout(MujocoPlant(preset_params("realistic")), CraneController(),
-    ...                theta0=math.radians(30), theta_final=math.radians(40), duration=4.0)
+    >>> truth = preset_params("realistic")
+    >>> told = default_belief(truth, "realistic").params  # the datasheet's, not the plant's
+    >>> traj = rollout(MujocoPlant(truth), CraneController(), theta0=math.radians(30),
+    ...                theta_final=math.radians(40), duration=4.0, belief=told)
     >>> abs(math.degrees(traj.theta[-1]) - 40.0) < 0.1
     True
     """

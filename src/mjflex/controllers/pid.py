@@ -313,9 +313,12 @@ class PidController:
     >>> from mjflex.controllers.pid import PidController
     >>> from mjflex.plants import MujocoPlant
     >>> from mjflex.presets import preset_params
+    >>> from mjflex.belief import default_belief
     >>> from mjflex.rollout import rollout
-    >>> traj = rollout(MujocoPlant(preset_params("realistic")), PidController(),
-    ...                theta0=math.radians(30), theta_final=math.radians(40), duration=3.0)
+    >>> truth = preset_params("realistic")
+    >>> told = default_belief(truth, "realistic").params  # the datasheet's, not the plant's
+    >>> traj = rollout(MujocoPlant(truth), PidController(), theta0=math.radians(30),
+    ...                theta_final=math.radians(40), duration=3.0, belief=told)
     >>> abs(math.degrees(traj.theta[-1]) - 40.0) < 0.1
     True
     """
