@@ -636,3 +636,22 @@ def test_a_run_whose_metrics_fail_is_reported_in_its_place(monkeypatch):
     monkeypatch.setattr(simulate, "_metrics", failing)
     out = simulate.run_batch(specs)
     assert isinstance(out[0], simulate.RunResult) and out[1] == "ArithmeticError: metrics failed"
+
+
+def test_a_finalizer_that_fails_after_an_interrupt_prints_no_traceback():
+    # seen in CI: a Ctrl-C during numba's compile cut llvmlite's ObjectRef.close in half, and
+    # its __del__ raised AttributeError at shutdown, after the command's one line; without an
+    # interrupt the same finalizer's failure is still reported
+    body = ("import gc, os, signal; from mjflex import _interrupt; _interrupt.install()\n"
+            "class Half:\n"
+            "    def __del__(self): raise AttributeError('half closed')\n"
+            "h = Half()\n"
+            "{interrupt}"
+            "del h; gc.collect(); print('done', flush=True)\n")
+    interrupted = body.format(interrupt="try:\n    os.kill(os.getpid(), signal.SIGINT)\n"
+                                        "except KeyboardInterrupt:\n    pass\n")
+    for code, reported in ((body.format(interrupt=""), True), (interrupted, False)):
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              timeout=60)
+        assert proc.returncode == 0 and proc.stdout == "done\n", proc.stderr
+        assert ("half closed" in proc.stderr) is reported, proc.stderr

@@ -112,8 +112,13 @@ def _start_watchdog() -> None:
 
 
 def _unraisable(info) -> None:  # noqa: ANN001 - sys.unraisablehook's argument
-    """An interrupt swallowed by a callback from C is recorded, not printed as a traceback."""
-    if isinstance(info.exc_value, KeyboardInterrupt):
+    """An interrupt swallowed by a callback from C is recorded, not printed as a traceback; so
+    is whatever a finalizer raises once an interrupt was requested. An interrupt that lands in a
+    library's clean-up can leave its object half closed (llvmlite's ``ObjectRef.close``, cut
+    between ``del self._as_parameter_`` and ``self._closed = True`` by a Ctrl-C during numba's
+    compile, raises AttributeError from ``__del__`` later, at shutdown): noise after the
+    command's one line, not a fault of the run."""
+    if isinstance(info.exc_value, KeyboardInterrupt) or _requested:
         return
     sys.__unraisablehook__(info)
 
