@@ -47,6 +47,9 @@ from mjflex.gym import FlexBoomEnv, FlexBoomVectorEnv
 from mjflex.plants.tick_loop import ObservedBatch
 
 CORES = os.cpu_count() or 1
+# one control tick a step, raw float64 observations: the timings compare a step with the ten
+# mj_step calls of one tick (the env's default steps 20 ticks, scaled, float32)
+TICK = {"control_period": None, "observation": "raw", "dtype": "float64"}
 
 
 def spread(xs: list[float], fmt: str = ".3f") -> str:
@@ -81,8 +84,8 @@ def bare_seconds(models: list, datas: list, steps: int, threads: int = 1) -> flo
 def single(repeats: int, ticks: int) -> None:
     print(f"## 1. single env: {ticks} steps (= {10 * ticks} physics steps) per timing")
     duration = (ticks + 10) / 1000.0
-    envs = {"FlexBoomEnv": FlexBoomEnv(duration=duration),
-            "gymnasium.make": gymnasium.make(mjflex.GYM_ID, duration=duration)}
+    envs = {"FlexBoomEnv": FlexBoomEnv(duration=duration, **TICK),
+            "gymnasium.make": gymnasium.make(mjflex.GYM_ID, duration=duration, **TICK)}
     ratios = {name: [] for name in envs}
     rates = {name: [] for name in envs}
     bare_us = []
@@ -121,10 +124,10 @@ def batched(repeats: int, ticks: int, batches: list[int]) -> None:
         return out
 
     for b in batches:
-        vec = FlexBoomVectorEnv(b, duration=duration, randomize=True)
-        serial = FlexBoomVectorEnv(b, duration=duration, randomize=True, parallel=False)
+        vec = FlexBoomVectorEnv(b, duration=duration, randomize=True, **TICK)
+        serial = FlexBoomVectorEnv(b, duration=duration, randomize=True, parallel=False, **TICK)
         sync = gymnasium.vector.SyncVectorEnv(
-            [lambda: FlexBoomEnv(duration=duration, randomize=True) for _ in range(b)])
+            [lambda: FlexBoomEnv(duration=duration, randomize=True, **TICK) for _ in range(b)])
         rows = {"vector": ([], [], []), "serial": ([], [], []), "sync": ([], [], [])}
         for rep in range(repeats + 1):
             for name, env in (("vector", vec), ("serial", serial), ("sync", sync)):

@@ -14,6 +14,7 @@ gymnasium = pytest.importorskip("gymnasium")
 
 import mjflex  # noqa: E402
 from mjflex.gym import (  # noqa: E402
+    OBS_NAMES,
     FlexBoomEnv,
     FlexBoomVectorEnv,
     RecordEpisode,
@@ -27,6 +28,9 @@ from mjflex.timeline import Move, PayloadChange, Timeline, TipForce  # noqa: E40
 
 AutoresetMode = gymnasium.vector.AutoresetMode
 SCENARIOS = os.path.join(os.path.dirname(__file__), "..", "scenarios")
+# one control tick a step, raw SI float64 observations: the env as it was before control_period
+# (the tick-level facts: the baseline against mjflex simulate, event timing, reward formulas)
+TICK = {"control_period": None, "observation": "raw", "dtype": "float64"}
 
 
 def _python(code: str, **env: str) -> subprocess.CompletedProcess:
@@ -60,7 +64,7 @@ def test_make_and_make_vec():
     assert isinstance(vec.unwrapped, FlexBoomVectorEnv) and vec.num_envs == 2
     sync = gymnasium.make_vec(mjflex.GYM_ID, 2, vectorization_mode="sync", duration=0.01)
     obs, _ = sync.reset(seed=1)
-    assert obs.shape == (2, 5)
+    assert obs.shape == (2, 7) and len(OBS_NAMES) == 7
 
 
 @pytest.mark.parametrize("fields", [{}, {"preset": "realistic", "randomize": True,
@@ -76,28 +80,62 @@ def test_check_env_passes(fields):
 
 
 def test_spaces_and_units():
+    # the defaults: float32, scaled to order one, one action held 0.02 s (20 ticks)
     env = FlexBoomEnv()
     obs, info = env.reset(seed=0)
-    assert env.observation_space.shape == (5,) and env.observation_space.dtype == np.float64
+    assert env.observation_space.shape == (7,) and env.observation_space.dtype == np.float32
+    assert obs.dtype == np.float32 and env.action_space.dtype == np.float32
     assert env.action_space.low.tolist() == [-1.0] and env.action_space.high.tolist() == [1.0]
+    assert info["control_period"] == 0.02 and info["observation"] == "scaled"
+    h, s = env.params.hydraulics, env.scale
+    mid, half = (h.theta_max + h.theta_min) / 2, (h.theta_max - h.theta_min) / 2
+    # the stroke 15..90 deg onto [-1, 1]: the start 30 deg is -0.6, the target 60 deg 0.2
+    assert obs[0] == pytest.approx(-0.6, abs=1e-6) and obs[4] == pytest.approx(0.2, abs=1e-6)
+    # the static sag at 30 deg is the cantilever's w_ref cos 30 deg: asinh(-cos 30 deg) scaled
+    assert obs[1] == pytest.approx(math.asinh(-math.cos(math.radians(30.0))), abs=2e-3)
+    assert 0.0 < obs[2] < 1.0 and 0.0 < obs[3] < 1.0  # between tank (0) and supply (1)
+    assert obs[5] == 0.0 and obs[6] == 0.0  # no rate at the reset
+    assert info["at_rest"].shape == (1, 4)  # the paper preset: no sensor noise, one reading
+    before = env.plant.observe()
+    obs2, reward, terminated, truncated, step_info = env.step(np.array([0.0], dtype=np.float32))
+    after = env.plant.observe()
+    assert step_info["t"] == pytest.approx(0.02) and not (terminated or truncated)
+    # 20 ms into a 30 -> 60 deg move the boom has barely moved: the tracking cost
+    # w_theta e^2 + w_theta_abs |e| = (pi/6)^2 + pi/6
+    assert isinstance(reward, float) and reward == pytest.approx(
+        -((math.pi / 6) ** 2 + math.pi / 6), rel=0.01)
+    expected = [(after.theta - mid) / half, math.asinh(after.tip_deflection / s.w_ref),
+                after.p1 / h.supply_pressure, after.p2 / h.supply_pressure,
+                (math.radians(60.0) - mid) / half,
+                math.asinh((after.theta - before.theta) / 0.02 / half),
+                math.asinh((after.tip_deflection - before.tip_deflection) / 0.02
+                           / s.tip_rate_ref)]
+    np.testing.assert_allclose(obs2, expected, rtol=1e-6, atol=1e-6)  # no noise on paper
+    # raw, one tick a step: SI units, the plant's readings
+    env = FlexBoomEnv(**TICK)
+    obs, info = env.reset(seed=0)
+    assert env.observation_space.shape == (7,) and env.observation_space.dtype == np.float64
     assert obs[0] == pytest.approx(math.radians(30)) and obs[4] == pytest.approx(math.radians(60))
     assert -0.1 < obs[1] < 0.0 and 1e6 < obs[2] < 6e8 and 1e6 < obs[3] < 6e8  # m, Pa
-    assert info["at_rest"].shape == (1, 4)  # the paper preset: no sensor noise, one reading
+    assert obs[5] == 0.0 and obs[6] == 0.0 and info["control_period"] == 1e-3
     obs2, reward, terminated, truncated, step_info = env.step(np.array([0.0]))
     assert step_info["t"] == pytest.approx(1e-3) and not (terminated or truncated)
     assert isinstance(reward, float) and reward < 0.0
     assert np.array_equal(obs2[[0, 1]], [env.plant.observe().theta,
                                          env.plant.observe().tip_deflection])  # no noise
+    assert obs2[5] == pytest.approx((obs2[0] - obs[0]) / 1e-3, rel=1e-12)
+    assert obs2[6] == pytest.approx((obs2[1] - obs[1]) / 1e-3, rel=1e-12)
 
 
 def test_reward_terms_have_their_weights():
-    env = FlexBoomEnv(w_theta=2.0, w_vibration=0.5, w_effort=0.25)
+    env = FlexBoomEnv(w_theta=2.0, w_theta_abs=0.75, w_vibration=0.5, w_effort=0.25, **TICK)
     env.reset(seed=0)
     before = env.plant.observe()
     _, reward, *_ = env.step(np.array([0.4]))
     after = env.plant.observe()
     wdot = (after.tip_deflection - before.tip_deflection) * 1000.0
-    expected = -(2.0 * (after.theta - math.radians(60)) ** 2 + 0.5 * wdot**2 + 0.25 * 0.4**2)
+    e = after.theta - math.radians(60)
+    expected = -(2.0 * e**2 + 0.75 * abs(e) + 0.5 * wdot**2 + 0.25 * 0.4**2)
     assert reward == pytest.approx(expected, rel=1e-12)
 
 
@@ -147,8 +185,11 @@ def _same(traj, ref):
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-8 * np.max(np.abs(b)), err_msg=name)
 
 
-def test_baseline_through_the_env_is_mjflex_simulate():
-    env = FlexBoomEnv()
+@pytest.mark.parametrize("fields", [TICK, {}], ids=["tick", "defaults"])
+def test_baseline_through_the_env_is_mjflex_simulate(fields):
+    # on the defaults (0.02 s, scaled, float32) run_baseline runs the controller on a twin env
+    # of one tick a step: the same trajectory
+    env = FlexBoomEnv(**fields)
     res = run_baseline(env, seed=0)[0]
     ref = run(RunSpec())
     _same(res.trajectory, ref.trajectory)
@@ -168,7 +209,7 @@ def test_baseline_with_noise_moves_and_events_is_mjflex_simulate(controller):
                    preset="realistic")
     ref = run(spec).trajectory
     env = FlexBoomEnv(preset="realistic", theta0=math.radians(35.0), duration=0.6,
-                      scenario=timeline)
+                      scenario=timeline, **TICK)
     res = run_baseline(env, seed=3, options={"sensor_seed": params.sim.seed},
                        controller=controller)[0]
     assert res.trajectory.timeline == timeline
@@ -180,7 +221,7 @@ def test_baseline_with_noise_moves_and_events_is_mjflex_simulate(controller):
 
 def test_observation_target_follows_the_moves_and_events_reach_the_plant():
     timeline = Timeline((Move(0.0, 1.0), Move(0.005, 0.9)), (PayloadChange(0.003, 123.0),))
-    env = FlexBoomEnv(duration=0.01, scenario=timeline)
+    env = FlexBoomEnv(duration=0.01, scenario=timeline, **TICK)
     obs, _ = env.reset(seed=0)
     targets = [obs[4]]
     masses = []
@@ -198,8 +239,9 @@ def test_scenario_file():
     env = FlexBoomEnv()
     obs, info = env.reset(options={"scenario": os.path.join(SCENARIOS, "drop_load.toml")})
     assert info["duration"] == 8.0 and info["payload"] == 500.0
-    assert obs[0] == pytest.approx(math.radians(35.0)) and obs[4] == pytest.approx(
-        math.radians(55.0))
+    # scaled (the default): the stroke 15..90 deg onto [-1, 1], 35 deg -> -7/15, 55 deg -> 1/15
+    assert obs[0] == pytest.approx(-7 / 15, abs=1e-6) and obs[4] == pytest.approx(
+        1 / 15, abs=1e-6)
     assert len(info["timeline"].events) == 1
     _, info = env.reset(options={"scenario": os.path.join(SCENARIOS, "drop_load.toml"),
                                  "theta_target": 1.0, "duration": 4.5})
@@ -207,7 +249,8 @@ def test_scenario_file():
 
 
 def test_termination_at_an_end_stop_and_truncation():
-    env = FlexBoomEnv(theta0=math.radians(88.0), theta_target=math.radians(80.0), duration=1.0)
+    env = FlexBoomEnv(theta0=math.radians(88.0), theta_target=math.radians(80.0), duration=1.0,
+                      **TICK)
     env.reset(seed=0)
     for k in range(1000):  # noqa: B007 - k is the last tick below
         _, reward, terminated, truncated, info = env.step(np.array([1.0]))
@@ -224,7 +267,7 @@ def test_termination_at_an_end_stop_and_truncation():
     assert info["is_success"] is False
     with pytest.raises(RuntimeError, match="call reset"):
         env.step(np.array([0.0]))
-    env = FlexBoomEnv(duration=0.005)
+    env = FlexBoomEnv(duration=0.005, **TICK)
     env.reset(seed=0)
     flags = [env.step(np.array([0.0]))[2:4] for _ in range(5)]
     assert flags == [(False, False)] * 4 + [(False, True)]
@@ -314,15 +357,21 @@ def test_batched_lane_rows_equal_sync_vector_env(mode, dtype):
     # events, end-stop terminations and resets are ticks the sub-envs book themselves
     timeline = Timeline(moves=(Move(0.0, math.radians(40.0)), Move(0.08, math.radians(30.0))),
                         events=(PayloadChange(0.03, 300.0), TipForce(0.1, 200.0, -300.0, 0.04)))
+    # one tick a step (the event and move ticks as such; several ticks a step:
+    # test_gym_steps.py)
     vec, sync = _vector_and_sync(4, mode, 3, duration=0.15, randomize=True,
-                                 theta0=math.radians(16.0), scenario=timeline, dtype=dtype,
-                                 theta_target=math.radians(40.0))
+                                 theta0=math.radians(16.0), scenario=timeline,
+                                 theta_target=math.radians(40.0), **{**TICK, "dtype": dtype})
+    own = _count_own_ticks(vec)
     rng = np.random.default_rng(4)
     acts = rng.uniform(-0.3, 0.3, (400, 4, 1))
     acts[:, 0] = -1.0  # drives crane 0 onto its lower end stop, again after each reset
     terminated, truncated, lane_ticks = 0, 0, 0
     for k, a in enumerate(acts):
+        live = 4 - int(vec._autoreset.sum())  # the sub-envs ticking (not autoresetting)
+        before = sum(own)
         r1, r2 = vec.step(a), sync.step(a)
+        lane_ticks += live - (sum(own) - before)
         for x, y in zip(r1[:4], r2[:4], strict=True):
             np.testing.assert_array_equal(x, y, err_msg=f"step {k}")
         np.testing.assert_array_equal(r1[4]["t"], r2[4]["t"], err_msg=f"step {k}")
@@ -335,6 +384,22 @@ def test_batched_lane_rows_equal_sync_vector_env(mode, dtype):
     # crane 0 hit its end stop in several episodes, the others ran to the end, and most
     # ticks were booked by the lane
     assert terminated >= 3 and truncated >= 3 and lane_ticks > 400
+
+
+def _count_own_ticks(vec) -> list[int]:
+    """Count, per sub-env of ``vec``, the ticks it books itself (``FlexBoomEnv._end``; the
+    lane books the others on its arrays); the list returned is kept current."""
+    counts = [0] * vec.num_envs
+
+    def counting(i, end):
+        def wrapped(*args, **kwargs):
+            counts[i] += 1
+            return end(*args, **kwargs)
+        return wrapped
+
+    for i, env in enumerate(vec.envs):
+        env._end = counting(i, env._end)
+    return counts
 
 
 def _assert_same_reward_terms(ours: dict, theirs: dict, where: str) -> None:
@@ -382,18 +447,26 @@ def test_batched_bad_actions_are_refused_in_index_order():
 
 @pytest.mark.parametrize("parallel", [True, False])
 def test_batched_rows_equal_single_envs(parallel):
-    vec = FlexBoomVectorEnv(2, duration=0.05, randomize=True, parallel=parallel)
-    singles = [FlexBoomEnv(duration=0.05, randomize=True) for _ in range(2)]
+    # the defaults (0.02 s a step, scaled, float32): crane 0 truncates at its 50th step, crane 1
+    # runs onto an end stop in its 26th (mid-step)
+    vec = FlexBoomVectorEnv(2, duration=1.0, randomize=True, parallel=parallel)
+    singles = [FlexBoomEnv(duration=1.0, randomize=True) for _ in range(2)]
     obs, _ = vec.reset(seed=9)
     acts = np.random.default_rng(1).uniform(-0.2, 0.2, (50, 2, 1))
-    rows = [vec.step(a)[:2] for a in acts]
+    rows = [vec.step(a)[:4] for a in acts]
+    ends = []
     for i, env in enumerate(singles):
         first, _ = env.reset(seed=9 + i)
         np.testing.assert_array_equal(first, obs[i])
         for k, a in enumerate(acts):
-            o, r, *_ = env.step(a[i])
+            o, r, terminated, truncated, _ = env.step(a[i])
             np.testing.assert_array_equal(o, rows[k][0][i])
             assert r == rows[k][1][i]
+            assert (terminated, truncated) == (rows[k][2][i], rows[k][3][i])
+            if terminated or truncated:
+                ends.append((k, terminated))
+                break
+    assert ends == [(49, False), (25, True)]
 
 
 def test_run_baseline_on_a_batch_equals_single_envs():
@@ -407,7 +480,7 @@ def test_run_baseline_on_a_batch_equals_single_envs():
 
 
 def test_baseline_policy_acts_on_observations_only():
-    env = FlexBoomEnv(duration=0.05)
+    env = FlexBoomEnv(duration=0.05, **TICK)
     obs, info = env.reset(seed=0)
     policy = baseline_policy()
     with pytest.raises(RuntimeError, match="reset"):
@@ -433,7 +506,8 @@ def test_record_episode(tmp_path):
     assert [p.name for p in env.paths] == ["ep-0.rrd", "ep-1.rrd", "ep-2.rrd"]
     assert all(p.stat().st_size > 1000 for p in env.paths)
     traj = env.unwrapped.trajectory()
-    assert len(traj.t) == 2 and traj.meta["frames"]["boom"].shape[1:] == (12, 3)
+    # one step of the third episode: 0.02 s, 20 ticks, and the start
+    assert len(traj.t) == 21 and traj.meta["frames"]["boom"].shape[1:] == (12, 3)
 
 
 _RENDER = """
@@ -487,15 +561,15 @@ def test_a_failed_simulation_terminates_with_its_message():
 
 
 def test_disabled_autoreset_resets_by_mask():
-    vec = FlexBoomVectorEnv(2, duration=0.003, autoreset_mode=AutoresetMode.DISABLED)
+    vec = FlexBoomVectorEnv(2, duration=0.06, autoreset_mode=AutoresetMode.DISABLED)
     vec.reset(seed=0)
-    for _ in range(3):
+    for _ in range(3):  # 3 steps of 0.02 s
         *_, truncated, _ = vec.step(np.zeros((2, 1)))
     assert truncated.tolist() == [True, True]
     with pytest.raises(RuntimeError, match="autoreset is disabled"):
         vec.step(np.zeros((2, 1)))
     obs, info = vec.reset(options={"reset_mask": np.array([True, True])})
-    assert info["_at_rest"].tolist() == [True, True] and obs.shape == (2, 5)
+    assert info["_at_rest"].tolist() == [True, True] and obs.shape == (2, 7)
     vec.step(np.zeros((2, 1)))
     with pytest.raises(ValueError, match="reset_mask"):
         vec.reset(options={"reset_mask": np.array([1, 0])})
@@ -506,7 +580,7 @@ def test_is_success_at_the_end_says_whether_the_boom_is_in_the_targets_band():
     # the boom stays near 30 deg, far outside the band max(2 % of 30 deg, 0.2 deg)
     from mjflex.gym import baseline_policy
 
-    env = FlexBoomEnv(preset="paper", duration=2.0)
+    env = FlexBoomEnv(preset="paper", duration=2.0, **TICK)
     policy = baseline_policy()
     obs, info = env.reset(seed=0)
     policy.reset(obs, info)

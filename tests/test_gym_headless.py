@@ -172,18 +172,19 @@ def _lockstep(envs, actions) -> int:
     {"scenario": _EVENTS, "theta0": math.radians(35.0)},  # payload changed, tip force on
 ], ids=["paper", "realistic-noise", "events"])
 def test_env_pickles_and_deep_copies_and_steps_on_bit_identically(fields):
+    # the defaults: 0.02 s (20 ticks) a step, an episode of 8 steps (7 x 20 ticks and 10)
     env = FlexBoomEnv(duration=0.15, **fields)
     env.log = True
     env.reset(seed=3)
-    acts = np.random.default_rng(0).uniform(-0.3, 0.3, (200, 1))
-    for a in acts[:60]:  # the events' tick 30 and 50 are behind, the tip force acts
+    acts = np.random.default_rng(0).uniform(-0.3, 0.3, (10, 1))
+    for a in acts[:3]:  # 60 ticks: the events' tick 30 and 50 are behind, the tip force acts
         env.step(a)
     restored = pickle.loads(pickle.dumps(env))
     deep = copy.deepcopy(env)
     assert restored.plant is not env.plant and deep.plant is not env.plant
     for other in (restored, deep):  # the command held (the next step sets a new one)
         np.testing.assert_array_equal(other.plant.stepper.spool, env.plant.stepper.spool)
-    assert _lockstep([env, restored, deep], acts[60:]) == 90  # to the truncation
+    assert _lockstep([env, restored, deep], acts[3:]) == 5  # 90 ticks to the truncation
     for other in (restored, deep):
         for name in ("theta", "tip_deflection", "p1", "spool"):
             np.testing.assert_array_equal(getattr(other.trajectory(), name),
@@ -194,40 +195,54 @@ def test_env_pickles_and_deep_copies_and_steps_on_bit_identically(fields):
     first = [e.reset()[0] for e in (env, restored, deep)]
     np.testing.assert_array_equal(first[1], first[0])
     np.testing.assert_array_equal(first[2], first[0])
-    assert _lockstep([env, restored, deep], acts[:20]) == 20
+    assert _lockstep([env, restored, deep], acts[:4]) == 4  # 80 ticks
 
 
 def test_env_pickles_before_reset_after_its_end_and_wrapped():
-    fresh = pickle.loads(pickle.dumps(FlexBoomEnv(duration=0.01)))
+    fresh = pickle.loads(pickle.dumps(FlexBoomEnv(duration=0.2)))
     assert fresh.plant is None
-    ref = FlexBoomEnv(duration=0.01)
+    ref = FlexBoomEnv(duration=0.2)
     np.testing.assert_array_equal(fresh.reset(seed=5)[0], ref.reset(seed=5)[0])
-    assert _lockstep([fresh, ref], np.full((10, 1), 0.2)) == 10  # truncated
+    assert _lockstep([fresh, ref], np.full((11, 1), 0.2)) == 10  # 10 steps of 0.02 s: truncated
     over = pickle.loads(pickle.dumps(fresh))
     with pytest.raises(RuntimeError, match="call reset"):
         over.step(np.array([0.0]))
-    made = gymnasium.make(mjflex.GYM_ID, duration=0.02)
+    made = gymnasium.make(mjflex.GYM_ID, duration=0.4)
     made.reset(seed=1)
     copied = pickle.loads(pickle.dumps(made))
-    assert _lockstep([made, copied], np.full((20, 1), -0.1)) == 20
+    assert _lockstep([made, copied], np.full((21, 1), -0.1)) == 20
 
 
 @pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
-def test_vector_env_pickles_and_steps_on_bit_identically(mode):
+def test_vector_env_pickles_and_steps_on_bit_identically(mode, monkeypatch):
     # crane 0 runs onto its end stop again and again, crane 2 logs (books its own ticks),
-    # crane 1 ticks in the lane; the copies are made while the lane holds state
+    # crane 1 ticks in the lane; episodes of 3 steps (20, 20 and 10 ticks). Between steps the
+    # lane holds no state (each sub-env has its own back), so the copies are made from the
+    # sub-envs' own state after steps whose ticks the lane booked
     vec = FlexBoomVectorEnv(3, duration=0.05, randomize=True, theta0=math.radians(16.0),
                             autoreset_mode=mode)
     vec.envs[2].log = True
     vec.reset(seed=4)
-    acts = np.random.default_rng(1).uniform(-0.4, 0.4, (150, 3, 1))
+    own = {id(env): 0 for env in vec.envs}  # the ticks each sub-env booked itself
+    end = FlexBoomEnv._end
+
+    def counting(self, *args, **kwargs):
+        if id(self) in own:
+            own[id(self)] += 1
+        return end(self, *args, **kwargs)
+
+    monkeypatch.setattr(FlexBoomEnv, "_end", counting)
+    acts = np.random.default_rng(1).uniform(-0.4, 0.4, (15, 3, 1))
     acts[:, 0] = -1.0
-    for a in acts[:30]:
+    acts[:3, 2] = 0.3  # up, away from the lower stop: crane 2 ends its first episode by time
+    for a in acts[:3]:  # crane 1's and 2's first episode, to its truncation
         vec.step(a)
-    assert vec._lane.on.tolist() == [True, True, False]
+    assert vec._lane.on.tolist() == [False, False, False]
+    # crane 1 booked only its last tick itself (the lane the other 49), crane 2 all 50
+    assert [own[id(env)] for env in vec.envs[1:]] == [1, 50]
     copies = [pickle.loads(pickle.dumps(vec)), copy.deepcopy(vec)]
     ends = 0
-    for k, a in enumerate(acts[30:]):
+    for k, a in enumerate(acts[3:]):
         outs = [v.step(a) for v in (vec, *copies)]
         for out in outs[1:]:
             for x, y in zip(outs[0][:4], out[:4], strict=True):
@@ -257,7 +272,8 @@ _RULE = r"action must be \[u\]: an array of shape \(1,\) holding one finite numb
     ((-np.inf,), r"got -inf"),
 ])
 def test_a_bad_action_is_a_value_error_and_changes_nothing(action, got):
-    env, ref = FlexBoomEnv(duration=0.01), FlexBoomEnv(duration=0.01)
+    # 10 steps of 0.02 s: the bad action spends no step (nor tick), the 10th truncates
+    env, ref = FlexBoomEnv(duration=0.2), FlexBoomEnv(duration=0.2)
     env.reset(seed=0)
     ref.reset(seed=0)
     env.step(np.array([0.2]))
@@ -266,7 +282,7 @@ def test_a_bad_action_is_a_value_error_and_changes_nothing(action, got):
     with pytest.raises(ValueError, match=f"{_RULE}.*; {got}"):
         env.step(action)
     np.testing.assert_array_equal(env.plant.get_state(), before)
-    assert _lockstep([env, ref], np.full((9, 1), 0.1)) == 9  # no tick was spent on it
+    assert _lockstep([env, ref], np.full((10, 1), 0.1)) == 9
 
 
 def test_good_actions_of_any_numeric_kind_and_clipping():

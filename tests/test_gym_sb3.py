@@ -36,15 +36,16 @@ def test_the_sb3_rows_equal_dummy_vec_env(preset):
 
     from mjflex.gym import sb3_vec_env
 
-    fields = {"preset": preset, "duration": 0.03, "dtype": "float32", "randomize": True}
+    # the defaults: 0.02 s a step, an episode of 0.6 s is 30 steps
+    fields = {"preset": preset, "duration": 0.6, "dtype": "float32", "randomize": True}
     ours = sb3_vec_env(3, **fields)
     theirs = DummyVecEnv([lambda: FlexBoomEnv(**fields) for _ in range(3)])
     ours.seed(7)
     theirs.seed(7)
     np.testing.assert_array_equal(ours.reset(), theirs.reset())
     rng = np.random.default_rng(0)
-    ended = 0
-    for _ in range(75):  # two and a half episodes of 30 ticks
+    ends = []  # (step, env, truncated)
+    for k in range(75):  # two and a half episodes of 30 steps
         actions = rng.uniform(-0.3, 0.3, size=(3, 1)).astype(np.float32)
         a = ours.step(actions)
         b = theirs.step(actions)
@@ -54,10 +55,13 @@ def test_the_sb3_rows_equal_dummy_vec_env(preset):
         for i in range(3):
             assert a[3][i]["TimeLimit.truncated"] == b[3][i]["TimeLimit.truncated"]
             if a[2][i]:
-                ended += 1
+                ends.append((k, i, a[3][i]["TimeLimit.truncated"]))
                 np.testing.assert_array_equal(a[3][i]["terminal_observation"],
                                               b[3][i]["terminal_observation"])
-    assert ended == 6
+    # every first episode runs its 30 steps (with 20 ms of random valve the paper boom may then
+    # reach an end stop in a later one: a termination, not a truncation)
+    assert ends[:3] == [(29, 0, True), (29, 1, True), (29, 2, True)]
+    assert len(ends) >= 6 and len({i for _, i, _ in ends[3:]}) == 3
 
 
 def test_ppo_runs_on_the_hand_over_and_sb3s_checker_passes_the_env():

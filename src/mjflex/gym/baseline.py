@@ -2,10 +2,12 @@
 
 :class:`BaselinePolicy` wraps the controller ``mjflex simulate`` runs
 (:func:`mjflex.simulate.make_controller`, default the paper's ``backstepping``; any name of
-:data:`mjflex.simulate.CONTROLLERS`) and feeds it only what the env gives a policy: each
-observation [θ, w, P1, P2, θ_target] becomes a :class:`~mjflex.interface.Observation` with those
-readings, the plant's time ``info["t"]`` (a policy's clock: what it would count in ticks) and NaN
-for every state no sensor reads (rates, q1, y, torque, spool, root moment), so a controller that
+:data:`mjflex.simulate.CONTROLLERS`) and feeds it only what the env gives a policy: each raw
+observation [θ, w, P1, P2, θ_target, ...] (an env of ``observation="raw"`` and one control
+tick a step, ``control_period=None``: the controllers run at their own rate) becomes a
+:class:`~mjflex.interface.Observation` with those readings, the plant's time ``info["t"]`` (a
+policy's clock: what it would count in ticks) and NaN for every state no sensor reads (rates,
+q1, y, torque, spool, root moment), so a controller that
 needed one fails loudly instead of peeking. A change of the observation's target is a new move
 (``set_target``). At reset the controller is designed from ``info``: the crane as built
 (``info["params"]``; the model-based controllers take the payload from their identification and
@@ -19,7 +21,12 @@ controller's spool exactly where a double allows.
 
 :func:`run_baseline` runs episodes (one :class:`~mjflex.gym.FlexBoomEnv`, or one episode per
 sub-env of a :class:`~mjflex.gym.FlexBoomVectorEnv` in lockstep) and reports each one's return
-and settling time (:func:`mjflex.metrics.compute_metrics` on the true state).
+and settling time (:func:`mjflex.metrics.compute_metrics` on the true state). It runs the
+controller at its own rate, one control tick a step, on raw float64 observations, whatever the
+given env's ``control_period``, ``observation`` and ``dtype`` (an env of the same configuration
+otherwise, seeded alike, is made for it), and reports the return in the given env's units: the
+tick-by-tick return divided by the env's ticks per step (the env's own reward definition), so a
+learned policy's return on the env compares with it directly.
 """
 
 from __future__ import annotations
@@ -73,6 +80,12 @@ class BaselinePolicy:
         self.controller: Any = None
 
     def reset(self, obs: np.ndarray, info: dict[str, Any]) -> None:
+        if info.get("observation", "raw") != "raw" or info.get(
+                "control_period", 0.0) != 1.0 / info["params"].sim.control_rate:
+            raise ValueError(
+                "BaselinePolicy needs an env of observation='raw' and control_period=None (one "
+                f"control tick a step), got observation={info.get('observation')!r} and "
+                f"control_period={info.get('control_period')!r}; run_baseline makes one")
         params, target = info["params"], float(obs[4])
         spec = RunSpec(params=params, controller=self.name, plant="mujoco",
                        theta0=info["theta0"], theta_final=target, preset=info["preset"],
@@ -137,10 +150,14 @@ def run_baseline(env: Any, episodes: int = 1, *, seed: int | None = None,
     :class:`~mjflex.gym.FlexBoomEnv`, possibly wrapped; ``seed`` seeds the first reset) or for
     one episode of each sub-env of a :class:`~mjflex.gym.FlexBoomVectorEnv` (NEXT_STEP
     autoreset; ``episodes`` ignored), with ``options`` at every reset."""
+    from mjflex.gym.env import FlexBoomEnv
     from mjflex.gym.vector import FlexBoomVectorEnv
 
     if isinstance(env, FlexBoomVectorEnv):
         return _run_vector(env, seed, options, controller, spec)
+    given = env.unwrapped
+    if not _at_tick_rate(given):  # the controller runs at its own rate: a twin env
+        env = FlexBoomEnv(_tick_config(given.config), render_mode=given.render_mode)
     base = env.unwrapped
     base.log = True
     policy = BaselinePolicy(controller, **spec)
@@ -153,8 +170,26 @@ def run_baseline(env: Any, episodes: int = 1, *, seed: int | None = None,
             obs, reward, terminated, truncated, info = env.step(policy(obs, info))
             total += reward
             done = terminated or truncated
-        out.append(_result(total, base, controller))
+        out.append(_result(total / _scale(given, base), base, controller))
     return out
+
+
+def _tick_config(config: Any) -> Any:
+    import dataclasses
+
+    return dataclasses.replace(config, control_period=None, observation="raw", dtype="float64")
+
+
+def _at_tick_rate(env: Any) -> bool:
+    cfg = env.config
+    return cfg.control_period is None and cfg.observation == "raw" and cfg.dtype == "float64"
+
+
+def _scale(given: Any, ran: Any) -> int:
+    """The given env's ticks per step at the rate of the episode ``ran`` ran."""
+    from mjflex.gym.env import _ticks_per_step
+
+    return 1 if given is ran else _ticks_per_step(given.config.control_period, ran._rate)
 
 
 def _run_vector(venv: Any, seed: int | None, options: dict[str, Any] | None, controller: str,
@@ -163,6 +198,12 @@ def _run_vector(venv: Any, seed: int | None, options: dict[str, Any] | None, con
 
     if venv.autoreset_mode is not AutoresetMode.NEXT_STEP:
         raise ValueError("run_baseline needs a FlexBoomVectorEnv with NEXT_STEP autoreset")
+    from mjflex.gym.vector import FlexBoomVectorEnv
+
+    given = venv.envs[0]
+    if not _at_tick_rate(given):  # the controller runs at its own rate: a twin batch
+        venv = FlexBoomVectorEnv(venv.num_envs, _tick_config(given.config),
+                                 parallel=venv.parallel)
     n = venv.num_envs
     for env in venv.envs:
         env.log = True
@@ -171,6 +212,7 @@ def _run_vector(venv: Any, seed: int | None, options: dict[str, Any] | None, con
     for i, policy in enumerate(policies):
         policy.reset(obs[i], {k: v[i] for k, v in infos.items() if not k.startswith("_")})
     totals = np.zeros(n)
+    scale = _scale(given, venv.envs[0])
     results: list[EpisodeResult | None] = [None] * n
     actions = np.zeros(venv.action_space.shape, dtype=venv.action_space.dtype)
     while any(r is None for r in results):
@@ -182,5 +224,5 @@ def _run_vector(venv: Any, seed: int | None, options: dict[str, Any] | None, con
             if results[i] is None:
                 totals[i] += rewards[i]
                 if terminated[i] or truncated[i]:
-                    results[i] = _result(float(totals[i]), venv.envs[i], controller)
+                    results[i] = _result(float(totals[i]) / scale, venv.envs[i], controller)
     return results  # type: ignore[return-value]

@@ -49,9 +49,13 @@ class FlexBoomConfig:
     their ticks, events the plant), ``randomize`` (payload and β_e uniform over Table 1's ranges,
     :mod:`mjflex.table1`, and the start and the target uniform over the stroke,
     :data:`RANDOM_MARGIN` inside its ends, where neither the options, the configuration nor a
-    scenario gives them; drawn from the env's RNG each reset). Reward weights (module
-    docstring): ``w_theta`` [1/rad²], ``w_vibration`` [s²/m²], ``w_effort`` [-]. ``dtype`` of
-    both spaces, ``compiled`` (the plant's engine,
+    scenario gives them; drawn from the env's RNG each reset). ``control_period`` [s]: how long
+    one action is held, a whole number of control ticks (None: one tick, 1/control_rate).
+    ``observation``: "scaled" (order one, :mod:`mjflex.gym.observation`) or "raw" (SI). Reward
+    weights (module docstring of :mod:`mjflex.gym.env`): ``w_theta`` [1/rad²], ``w_theta_abs``
+    [1/rad],
+    ``w_vibration`` [s²/m²], ``w_effort`` [-]. ``dtype`` of both spaces ("float32" or
+    "float64"), ``compiled`` (the plant's engine,
     :class:`~mjflex.plants.mujoco_plant.MujocoPlant`), ``render_size`` (height, width) [px]."""
 
     preset: str | None = None
@@ -63,10 +67,13 @@ class FlexBoomConfig:
     scenario: Timeline | Scenario | str | os.PathLike | None = None
     randomize: bool = False
     overrides: Mapping[str, Any] = field(default_factory=dict)
+    control_period: float | None = 0.02
+    observation: str = "scaled"
     w_theta: float = 1.0
-    w_vibration: float = 0.01
+    w_theta_abs: float = 1.0
+    w_vibration: float = 2.5e-4
     w_effort: float = 1.0e-3
-    dtype: str = "float64"
+    dtype: str = "float32"
     compiled: bool | None = None
     render_size: tuple[int, int] = (480, 640)
 

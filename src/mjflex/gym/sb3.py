@@ -18,16 +18,17 @@ crane in one call), with the conventions SB3's own ``DummyVecEnv`` keeps:
   not theirs. ``env_method`` refuses ``step`` and ``reset``: the batch steps and resets them
   (``reset()`` of this env, its ``seed`` and options).
 
-The spaces are float32 unless ``dtype`` is given or a ``config`` is passed (its ``dtype``
-stands; SB3 warns about float64 actions). Info values are Python scalars, as SB3's
-``DummyVecEnv`` gives them.
+The spaces are the env's, float32 by default (SB3 warns about float64 actions). Info values are
+Python scalars, as SB3's ``DummyVecEnv`` gives them. ``benchmarks/train_ppo.py`` trains PPO on
+it with the hyper-parameters the README recommends.
 
 ::
 
     from stable_baselines3 import PPO
     from mjflex.gym import sb3_vec_env
     venv = sb3_vec_env(8, preset="paper", randomize=True)
-    model = PPO("MlpPolicy", venv).learn(10_000)
+    model = PPO("MlpPolicy", venv, n_steps=256, batch_size=256,
+                policy_kwargs=dict(net_arch=[64, 64], log_std_init=-1.0)).learn(300_000)
 """
 
 from __future__ import annotations
@@ -82,8 +83,6 @@ def sb3_vec_env(num_envs: int, config: FlexBoomConfig | None = None, *, parallel
     if "autoreset_mode" in fields:
         raise ParameterError("sb3_vec_env resets an ended episode within its step, as SB3 "
                              "expects: autoreset_mode is not an option here")
-    if config is None or "dtype" in fields:
-        fields.setdefault("dtype", "float32")
 
     class FlexBoomSB3VecEnv(base):  # type: ignore[misc, valid-type]
         """The cranes as an SB3 ``VecEnv`` (:func:`sb3_vec_env`)."""

@@ -1,15 +1,17 @@
 """Many cranes stepped in one call: a ``gymnasium.vector.VectorEnv`` on the compiled engine.
 
 ``FlexBoomVectorEnv(num_envs, config, **fields).step(actions)`` does what ``num_envs``
-:class:`~mjflex.gym.FlexBoomEnv` steps would, with ONE compiled call per tick
-(:class:`mjflex.plants.tick_loop.ObservedBatch`: compiled plants, one parallel region, no GIL) that
-steps every crane's physics and computes its observation, check, time and tick cost. A plain
-tick (no event, no move, no end stop, not the last tick, no log, no sensor noise) is booked here
-on arrays for all such cranes at once (the *lane*, :class:`_Lane`); any other tick the sub-env
-books itself (``_begin``/``_end``) from the state the lane hands back (:meth:`_lane_sync`). The
-sub-envs' own attributes are therefore current only between such ticks: step them through this
-env, not one by one. The rows equal those of ``gymnasium.vector.SyncVectorEnv`` over the same
-:class:`~mjflex.gym.FlexBoomEnv` s with the same seeds (tested).
+:class:`~mjflex.gym.FlexBoomEnv` steps would: each sub-env begins its step (its action held for
+its ``control_period``), then the step's ticks run for all of them together, ONE compiled call
+per tick (:class:`mjflex.plants.tick_loop.ObservedBatch`: compiled plants, no GIL) that steps
+every crane's physics and computes its observation, check, time and tick cost; then each
+sub-env ends its step (observation, sensors, reward, flags: ``FlexBoomEnv._finish``). A plain
+tick (no event, no move, no end stop, not the last tick, no log) is booked here on arrays for
+all such cranes at once (the *lane*, :class:`_Lane`); any other tick the sub-env books itself
+(``_begin_tick``/``_end``) from the state the lane hands back (:meth:`_lane_sync`). Between
+steps every sub-env holds its own state. The rows equal those of
+``gymnasium.vector.SyncVectorEnv`` over the same :class:`~mjflex.gym.FlexBoomEnv` s with the
+same seeds (tested).
 
 Autoreset: ``autoreset_mode`` as gymnasium's vector API defines it, default
 ``AutoresetMode.NEXT_STEP`` (a sub-env whose episode ended is reset by the next ``step``, which
@@ -21,21 +23,18 @@ sub-env i with s + i, and ``options`` go to every sub-env, as ``SyncVectorEnv`` 
 
 Actions: a (num_envs, 1) array of numbers, row i sub-env i's ``[u]`` (clipped to [-1, 1]). Another
 shape or something not numbers raises ``ValueError`` before anything steps; a non-finite row is
-refused by its sub-env in index order, as ``SyncVectorEnv`` does (the sub-envs before it have
-stepped). The env pickles and deep-copies (the compiled batch is rebuilt at the next step) and
-the copy steps on bit for bit.
+refused by its sub-env, after the sub-envs before it have stepped, as ``SyncVectorEnv`` does.
+The env pickles and deep-copies (the compiled batch is rebuilt at the next step) and the copy
+steps on bit for bit.
 
-``parallel=False`` steps the plants one after another on the calling thread instead (each
-plant's compiled stepper; same rows). The parallel region opens once per tick: numba's OpenMP
-workers sleep between ticks by default and waking them costs tens of µs a tick on this VM;
-``OMP_WAIT_POLICY=ACTIVE`` in the environment before the first step keeps them spinning (more
-throughput, a busy core while idle), and where the cores are shared with other work a region
-waiting for a descheduled worker costs milliseconds (``benchmarks/bench_gym.py``). The batch
-leaves the process's OpenMP thread count as it found it (numba's pool set it at its first
-launch, which raised ``torch.get_num_threads()`` from 1 to 2 beside PyTorch:
-:func:`mjflex._jit.parallel_call`). With PyTorch imported the batch ran at about half the
-speed measured without it (11.5k against 22k env steps/s at B = 8 on this 2-core VM, guard or
-not): the two share PyTorch's libgomp.
+Threads: each tick runs either numba's parallel region over the cranes or the same loop on the
+calling thread, whichever measures faster (:class:`~mjflex.plants.tick_loop.KernelPicker`,
+re-timed every 2000 ticks; the rows do not depend on it). Where another process holds a core
+(a test run, a second training) the region waits for a descheduled worker: 16 cranes took 7 ms
+a tick in it against ~0.9 ms on one thread, on this 2-core VM. ``parallel=False`` always runs
+the calling thread's loop. The batch leaves the process's OpenMP thread count as it found it
+(numba's pool set it at its first launch, which raised ``torch.get_num_threads()`` from 1 to 2
+beside PyTorch: :func:`mjflex._jit.parallel_call`).
 """
 
 from __future__ import annotations
@@ -52,6 +51,7 @@ from mjflex.errors import ActionError, ParameterError
 from mjflex.gym.config import FlexBoomConfig
 from mjflex.gym.env import REWARD_TERMS, FlexBoomEnv
 from mjflex.interface import Observation
+from mjflex.plants.tick_loop import KernelPicker
 
 __all__ = ["FlexBoomVectorEnv"]
 
@@ -73,6 +73,9 @@ class _Lane:
         self.target = np.zeros(n)
         self.rate = np.ones(n)
         self.vibration = np.zeros(n)  # Σ w_vibration ẇ² so far (FlexBoomEnv._vibration_sum)
+        self.sums = np.zeros((n, 4))  # the step's Σ cost, tracking, vibration, effort
+        self.per_step = np.ones(n, dtype=np.int64)  # ticks per step
+        self.in_step = np.zeros(n, dtype=np.int64)  # ticks of the step so far
         self.spool_max = np.zeros(n)
 
 
@@ -112,6 +115,8 @@ class FlexBoomVectorEnv(VectorEnv):
         self._autoreset = np.zeros(num_envs, dtype=np.bool_)
         self._batch: Any = None  # the ObservedBatch of the live plants, kept between ticks
         self._lane = _Lane(num_envs)
+        self._active = np.zeros(num_envs, dtype=np.bool_)  # the sub-envs ticking (the batch)
+        self._picker = KernelPicker(self.parallel and num_envs > 1)
         self._weights = np.array(first._w, dtype=float)
 
     def reset(self, *, seed: int | list[int | None] | None = None,
@@ -134,65 +139,55 @@ class FlexBoomVectorEnv(VectorEnv):
         infos: dict[str, Any] = {}
         for i in np.flatnonzero(mask):
             self._obs[i], info = self.envs[i].reset(seed=seeds[i], options=options or None)
-            self._lane_enter(i)
             infos = self._add_info(infos, info, i)
         self._terminations[mask] = self._truncations[mask] = self._autoreset[mask] = False
         return self._obs.copy(), infos
 
     def step(self, actions: Any):
         actions = self._actions(actions)
-        envs, mode, lane = self.envs, self.autoreset_mode, self._lane
+        envs, mode = self.envs, self.autoreset_mode
         infos: dict[str, Any] = {}
         times = np.full(self.num_envs, np.nan)  # info["t"]: each sub-env's plant time [s]
-        terms = self._terms = np.zeros((len(REWARD_TERMS), self.num_envs))  # the reward's
-        has_terms = self._has_terms = np.zeros(self.num_envs, dtype=np.bool_)  # terms, info
-        batched = self._batched()
-        live, python = [], []
-        for i, env in enumerate(envs):
+        terms = np.zeros((len(REWARD_TERMS), self.num_envs))  # the reward's terms, info
+        has_terms = np.zeros(self.num_envs, dtype=np.bool_)
+        live = []
+        bad = next((i for i in range(self.num_envs)  # refused by its sub-env, in order, after
+                    if not self._autoreset[i] and not math.isfinite(actions[i, 0])), None)
+        for i, env in enumerate(envs):  # the sub-envs before it have stepped (SyncVectorEnv)
+            if bad is not None and i >= bad:
+                break
             if not self._autoreset[i]:
+                env._begin(actions[i])
                 live.append(i)
-                if not (batched and lane.on[i] and lane.k[i] < lane.until[i]):
-                    self._lane_sync(i)
-                    env._begin(actions[i])
-                    python.append(i)
-                elif not math.isfinite(actions[i, 0]):  # refused by the sub-env, in order
-                    self._lane_sync(i)
-                    env._begin(actions[i])
                 continue
             if mode is AutoresetMode.DISABLED:
                 raise RuntimeError(f"sub-env {i}'s episode is over and autoreset is disabled: "
                                    "reset(options={'reset_mask': ...}) first")
             self._obs[i], info = env.reset()
-            self._lane_enter(i)
             infos = self._add_reset_info(infos, info, i, times)
             self._rewards[i] = 0.0
             self._terminations[i] = self._truncations[i] = False
-        if live:
-            if batched:
-                ends = self._batched_tick(live, set(python), actions, times)
+        self._run_ticks(live)
+        if bad is not None:
+            envs[bad]._begin(actions[bad])  # raises ActionError
+        for i in live:
+            env = envs[i]
+            (self._obs[i], self._rewards[i], self._terminations[i], self._truncations[i],
+             info) = env._finish()
+            times[i] = info["t"]
+            terms[:, i] = [info[name] for name in REWARD_TERMS]
+            has_terms[i] = True
+            if not (self._terminations[i] or self._truncations[i]):
+                continue
+            extra = {k: v for k, v in info.items() if k != "t" and k not in REWARD_TERMS}
+            if mode is AutoresetMode.SAME_STEP:
+                has_terms[i] = False  # the ending step's info is the final info
+                infos = self._add_info(infos, {"final_obs": self._obs[i].copy(),
+                                               "final_info": dict(info)}, i)
+                self._obs[i], reset_info = env.reset()
+                infos = self._add_reset_info(infos, reset_info, i, times)
             else:
-                clamped = self._serial_tick(live)
-                ends = [(i, envs[i]._end(c)) for i, c in zip(live, clamped, strict=True)]
-            for i, end in ends:
-                env = envs[i]
-                (self._obs[i], self._rewards[i], self._terminations[i], self._truncations[i],
-                 extra) = end
-                times[i] = env._true.t
-                terms[:, i], has_terms[i] = env._terms, True
-                if extra is None:
-                    self._lane_enter(i)
-                    continue
-                if mode is AutoresetMode.SAME_STEP:
-                    has_terms[i] = False  # the ending step's info is the final info
-                    final = {"t": times[i], **dict(zip(REWARD_TERMS, env._terms, strict=True)),
-                             **extra}
-                    infos = self._add_info(infos, {"final_obs": self._obs[i].copy(),
-                                                   "final_info": final}, i)
-                    self._obs[i], info = env.reset()
-                    self._lane_enter(i)
-                    infos = self._add_reset_info(infos, info, i, times)
-                else:
-                    infos = self._add_info(infos, extra, i)
+                infos = self._add_info(infos, extra, i)
         infos["t"], infos["_t"] = times, ~np.isnan(times)
         if has_terms.any():  # as SyncVectorEnv gathers them: 0 where a sub-env has none
             for row, name in enumerate(REWARD_TERMS):
@@ -203,6 +198,34 @@ class FlexBoomVectorEnv(VectorEnv):
         return (self._obs.copy(), self._rewards.copy(), self._terminations.copy(),
                 self._truncations.copy(), infos)
 
+    def _run_ticks(self, live: list[int]) -> None:
+        """The ticks of one step of the sub-envs ``live`` (each has begun its step): tick by
+        tick, all of them together, until each has ended its step. A sub-env's plain ticks are
+        booked on the lane's arrays while it may (``_lane_enter``), the rest by the sub-env
+        itself (``_begin_tick``/``_end``); at the end every sub-env holds its own state."""
+        envs, lane = self.envs, self._lane
+        batched = self._batched()
+        for i in live:
+            self._lane_enter(i, batched)
+        going = list(live)
+        while going:
+            python = []
+            for i in going:
+                if lane.on[i] and lane.k[i] >= lane.until[i]:
+                    self._lane_sync(i)
+                if not lane.on[i]:
+                    envs[i]._begin_tick()
+                    python.append(i)
+            if batched:
+                ended = self._batched_tick(going, set(python))
+            else:
+                clamped = self._serial_tick(going)
+                ended = [i for i, c in zip(going, clamped, strict=True) if envs[i]._end(c)]
+            if ended:
+                stop = set(ended)
+                going = [i for i in going if i not in stop]
+        for i in live:
+            self._lane_sync(i)
     def _actions(self, actions: Any) -> np.ndarray:
         """The batch as a float (num_envs, 1) array; ValueError, before anything steps, for
         another shape or something not numbers (a row's non-finite value is refused by its
@@ -239,21 +262,19 @@ class FlexBoomVectorEnv(VectorEnv):
 
     # --- the lane: plain ticks booked on arrays ----------------------------------------------
     def _batched(self) -> bool:
-        """Whether this tick runs in one compiled region (``parallel``, compiled plants)."""
-        return (self.parallel and self.num_envs > 1
-                and all(env.plant is not None and env.plant.compiled for env in self.envs))
+        """Whether this step's ticks run in the compiled batch (every plant compiled)."""
+        return all(env.plant is not None and env.plant.compiled for env in self.envs)
 
-    def _lane_enter(self, i: int) -> None:
-        """After sub-env ``i``'s reset or a tick it booked itself: take its state into the
-        lane (``lane.on[i]``) when its coming ticks can be booked on arrays: no log, no sensor
-        noise, compiled plant; ``lane.until[i]`` is the first tick it must book itself (an
-        event's tick, the tick before a move, the last tick)."""
+    def _lane_enter(self, i: int, batched: bool) -> None:
+        """At the start of sub-env ``i``'s step: take its state into the lane (``lane.on[i]``)
+        when its coming ticks can be booked on arrays: a batched tick, no log (the sensors are
+        read at the step's end, by the sub-env);
+        ``lane.until[i]`` is the first tick it must book itself (an event's tick, the tick
+        before a move, the last tick)."""
         env, lane = self.envs[i], self._lane
         lane.on[i] = False
-        if env.plant is None:
-            return
         lane.spool_max[i] = env._spool_max
-        if (env._done or env._logged or env._sensors.active or not env.plant.compiled):
+        if not batched or env._done or env._logged:
             return
         k, until = env._k, env._n_ticks - 1
         for tick in env._actions:
@@ -268,80 +289,81 @@ class FlexBoomVectorEnv(VectorEnv):
         lane.t[i], lane.target[i], lane.rate[i] = true.t, env._target, env._rate
         lane.vibration[i] = env._vibration_sum
         lane.values[i] = true[1:]
+        lane.sums[i] = env._sums
+        lane.in_step[i], lane.per_step[i] = env._in_step, env._per_step
 
     def _lane_sync(self, i: int) -> None:
-        """Give sub-env ``i`` back the state the lane kept for it (its tick count, last action,
-        the plant's observation and its own), and take it out of the lane."""
+        """Give sub-env ``i`` back the state the lane kept for it (its tick count, the plant's
+        observation, the step's books and its own), and take it out of the lane."""
         lane = self._lane
         if not lane.on[i]:
             return
         env = self.envs[i]
-        env._k, env._u = int(lane.k[i]), float(lane.u[i])
+        env._k = int(lane.k[i])
         env._vibration_sum = float(lane.vibration[i])
         env._true = Observation(float(lane.t[i]), *lane.values[i].tolist())
-        env._obs = self._obs[i].copy()
+        env._sums = lane.sums[i].tolist()
+        env._in_step = int(lane.in_step[i])
         lane.on[i] = False
 
-    def _batched_tick(self, live: list[int], python: set[int], actions: np.ndarray,
-                      times: np.ndarray) -> list:
-        """One tick of the sub-envs ``live`` in one :class:`~mjflex.plants.tick_loop.ObservedBatch`
-        region. The sub-envs in ``python`` have begun their tick themselves and end it
-        themselves (``FlexBoomEnv._end``); the others (the lane) are plain ticks, booked here
-        on arrays with the same arithmetic (the region's cost and check), unless the check
-        fails or a stop is touched: then they end it themselves too. Returns the ``_end``
-        results as (index, result)."""
+    def _batched_tick(self, going: list[int], python: set[int]) -> list[int]:
+        """One tick of the sub-envs ``going`` in one
+        :class:`~mjflex.plants.tick_loop.ObservedBatch` region. The sub-envs in ``python`` have
+        begun their tick themselves and end it themselves (``FlexBoomEnv._end``); the others
+        (the lane) are plain ticks, booked here on arrays with the same arithmetic (the
+        region's cost and check), unless the check fails or a stop is touched: then they end it
+        themselves too. Returns the sub-envs whose step this tick ended."""
         from mjflex.plants.tick_loop import ObservedBatch as OB
 
         envs, lane = self.envs, self._lane
-        plants = [envs[i].plant for i in live]
+        plants = [env.plant for env in envs]  # every sub-env's, those not going inactive
         batch = self._batch
-        if batch is None or not batch.packs(plants):
-            batch = self._batch = OB(plants)
-        idx = np.array(live)
-        in_lane = np.array([i not in python for i in live])
-        u = np.clip(actions[idx, 0], -1.0, 1.0)  # finite: step() refused the others
-        values, clamped = batch.tick(u * lane.spool_max[idx], lane.t[idx], lane.target[idx],
-                                     lane.values[idx, 4], lane.rate[idx], u, self._weights)
-        plain = in_lane & (values[:, OB.CHECKED] != 0.0) & (values[:, OB.STOP] == 0.0)
-        others = []
-        for j in np.flatnonzero(~plain):
-            i = live[j]
+        if batch is None or not (batch.packs(plants) or batch.repack(plants)):
+            batch = self._batch = OB(plants, self._picker)
+        active = self._active
+        active[:] = False
+        active[going] = True
+        u = lane.u
+        for i in python:
+            u[i] = envs[i]._u
+        values, clamped = batch.tick(u * lane.spool_max, lane.t, lane.target,
+                                     lane.values[:, 4], lane.rate, u, self._weights, active)
+        ended = []
+        lane_ok = lane.on & active & (values[:, OB.CHECKED] != 0.0) & (values[:, OB.STOP] == 0.0)
+        for i in going:
+            if lane_ok[i]:
+                continue
             if i not in python:  # a lane tick that may fail or touched a stop
                 self._lane_sync(i)
-                envs[i]._u = float(u[j])
-            others.append((i, envs[i]._end(int(clamped[j]), values[j, :13])))
-        j = np.flatnonzero(plain)
-        if j.size:
-            i = idx[j]
+            if envs[i]._end(int(clamped[i]), values[i, :13]):
+                ended.append(i)
+        i = np.flatnonzero(lane_ok)
+        if i.size:
             lane.k[i] += 1
-            lane.u[i] = u[j]
-            e = values[j, 0] - lane.target[i]
-            tip_rate = (values[j, 4] - lane.values[i, 4]) * lane.rate[i]
+            e = values[i, 0] - lane.target[i]
+            tip_rate = (values[i, 4] - lane.values[i, 4]) * lane.rate[i]
             w = self._weights
             vibration = w[1] * tip_rate * tip_rate
             lane.vibration[i] += vibration
-            self._terms[0, i] = -(w[0] * e * e)
-            self._terms[1, i] = -vibration
-            self._terms[2, i] = -(w[2] * u[j] * u[j])
-            self._has_terms[i] = True
-            lane.t[i] = values[j, OB.TIME]
-            lane.values[i] = values[j, :11]
-            self._obs[i, 0], self._obs[i, 1] = values[j, 0], values[j, 4]
-            self._obs[i, 2], self._obs[i, 3] = values[j, 5], values[j, 6]
-            self._obs[i, 4] = lane.target[i]
-            self._rewards[i] = -values[j, OB.COST]
-            self._terminations[i] = self._truncations[i] = False
-            times[i] = values[j, OB.TIME]
-            for jj in j[clamped[j] > 0]:  # the plant's cavitation count stays current
-                envs[live[jj]].plant._cav += int(clamped[jj])
-        return others
+            sums = lane.sums
+            sums[i, 1] += w[0] * e * e + w[3] * np.abs(e)
+            sums[i, 2] += vibration
+            sums[i, 3] += w[2] * u[i] * u[i]
+            sums[i, 0] += values[i, OB.COST]
+            lane.in_step[i] += 1
+            lane.t[i] = values[i, OB.TIME]
+            lane.values[i] = values[i, :11]
+            for ii in i[clamped[i] > 0]:  # the plant's cavitation count stays current
+                envs[ii].plant._cav += int(clamped[ii])
+            ended.extend(int(ii) for ii in i[lane.in_step[i] >= lane.per_step[i]])
+        return ended
 
-    def _serial_tick(self, live: list[int]) -> list[int]:
-        """The physics of one tick for the sub-envs ``live``, one after another (``parallel``
+    def _serial_tick(self, going: list[int]) -> list[int]:
+        """The physics of one tick for the sub-envs ``going``, one after another (``parallel``
         off, one crane, or a plant without the compiled engine): their clamped steps."""
-        steppers = [self.envs[i].plant.stepper for i in live]
+        steppers = [self.envs[i].plant.stepper for i in going]
         return [s.steps(self.envs[i]._n_steps, s.spool)
-                for i, s in zip(live, steppers, strict=True)]
+                for i, s in zip(going, steppers, strict=True)]
 
     def _add_reset_info(self, infos: dict, info: dict, i: int, times: np.ndarray) -> dict:
         times[i] = info["t"]

@@ -35,6 +35,7 @@ trajectory bit for bit (tested).
 from __future__ import annotations
 
 import functools
+import time
 from typing import NamedTuple
 
 import numpy as np
@@ -53,7 +54,7 @@ from mjflex.plants.sensors import read_sensors
 
 __all__ = ["CHUNK_TICKS", "LawViews", "SensorViews", "RecorderViews",
            "law_tick", "run_ticks", "law_views", "record_tick", "record_frame", "time_after",
-           "step_observe_batch", "ObservedBatch"]
+           "step_observe_batch", "step_observe_serial", "KernelPicker", "ObservedBatch"]
 
 CHUNK_TICKS = 1000  # ticks per compiled call at most: an interrupt check between calls, and a
 # thread that waits for the GIL there (5 ms at most) waits once per ~60 ms of compiled ticks
@@ -217,23 +218,26 @@ def law_views(law: LawPack) -> LawViews:
 if HAVE_NUMBA:
     import numba
 
-    @numba.njit(cache=CACHE_DIR is not None, nogil=True, parallel=True, error_model="numpy")
-    def step_observe_batch(mjs, cylinders, views, bounds, n_steps, commands, t0, target,
-                           prev_tip, rate, u, weights, clamped, out):
-        """One control tick of many MuJoCo plants in one parallel region (``prange``, no GIL);
-        ``mjs``, ``cylinders``, ``views``, ``bounds`` typed lists of their records. Plant ``b``
-        holds the spool ``commands[b]`` [m] over ``n_steps[b]`` physics steps (clamped steps
-        into ``clamped[b]``); then ``out[b]`` gets :func:`~mjflex.plants.observe.observe`'s
-        13 values, and in the columns of :class:`ObservedBatch`: ``CHECKED`` 1.0 where the
-        plant's divergence and stroke check will pass (else 0.0: the plant's own check
-        decides), ``STOP`` the time its cylinders spent on an end stop [s], ``TIME`` the plant
-        time after the tick (``t0[b]`` plus the steps, added as MuJoCo adds them) and ``COST``
-        the env's tick cost for ``target``, the previous tip deflection, the control rate, the
-        action ``u`` and the reward ``weights`` (the arithmetic of ``FlexBoomEnv._end``, in its
-        order)."""
-        wt, wv, wu = weights[0], weights[1], weights[2]
+    def _step_observe_batch(mjs, cylinders, views, bounds, n_steps, active, commands, t0,
+                            target, prev_tip, rate, u, weights, clamped, out):
+        """One control tick of many MuJoCo plants, compiled twice: in one parallel region
+        (:func:`step_observe_batch`, ``prange``) and on the calling thread
+        (:func:`step_observe_serial`), both without the GIL; ``mjs``, ``cylinders``, ``views``,
+        ``bounds`` typed lists of their records. Plant ``b`` (where ``active[b]``; the others
+        are left as they are) holds the spool ``commands[b]`` [m] over ``n_steps[b]`` physics
+        steps (clamped steps into ``clamped[b]``); then ``out[b]`` gets
+        :func:`~mjflex.plants.observe.observe`'s 13 values, and in the columns of
+        :class:`ObservedBatch`: ``CHECKED`` 1.0 where the plant's divergence and stroke
+        check will pass (else 0.0: the plant's own check decides), ``STOP`` the time its cylinders
+        spent on an end stop [s], ``TIME`` the plant time after the tick (``t0[b]`` plus the steps,
+        added as MuJoCo adds them) and ``COST`` the env's tick cost for ``target``, the previous tip
+        deflection, the control rate, the action ``u`` and the reward ``weights`` (the arithmetic of
+        ``FlexBoomEnv._end``, in its order)."""
+        wt, wv, wu, wa = weights[0], weights[1], weights[2], weights[3]
         for i in numba.prange(len(mjs)):
             b = np.int64(i)  # prange counts in uint64
+            if not active[b]:
+                continue
             mj, cyl, v, bd = mjs[b], cylinders[b], views[b], bounds[b]
             cyl.spool[0] = commands[b]
             clamped[b] = run_steps(mj, cyl, n_steps[b])
@@ -250,9 +254,67 @@ if HAVE_NUMBA:
             out[b, 15] = time_after(t0[b], mj.dt, n_steps[b])
             e = values.theta - target[b]
             r = (values.tip_deflection - prev_tip[b]) * rate[b]
-            out[b, 16] = wt * e * e + wv * r * r + wu * u[b] * u[b]
+            out[b, 16] = wt * e * e + wa * abs(e) + wv * r * r + wu * u[b] * u[b]
+
+    _compile = functools.partial(numba.njit, cache=CACHE_DIR is not None, nogil=True,
+                                 error_model="numpy")
+    step_observe_batch = _compile(parallel=True)(_step_observe_batch)
+
+    def _serial_copy(fn):
+        """``fn`` under its own name: numba's on-disk cache is keyed by the function's name,
+        not its compile options, so the serial build must not share the parallel one's."""
+        import types
+
+        copy = types.FunctionType(fn.__code__, fn.__globals__, "_step_observe_serial",
+                                  fn.__defaults__, fn.__closure__)
+        copy.__qualname__ = "_step_observe_serial"
+        return copy
+
+    # the same loop on the calling thread (prange is range): the same rows, no parallel region
+    step_observe_serial = _compile(parallel=False)(_serial_copy(_step_observe_batch))
 else:  # pragma: no cover
-    step_observe_batch = None
+    step_observe_batch = step_observe_serial = None
+
+
+class KernelPicker:
+    """Which of :func:`step_observe_batch` (one parallel region a tick) and
+    :func:`step_observe_serial` (the calling thread) steps a batch: the one whose ticks
+    measure faster. Where another process holds a core, a region waits for its descheduled
+    worker and a tick took 7 ms instead of 1 ms (16 cranes, measured on this 2-core VM with a
+    test run beside it), slower than one thread doing all the work. Each kernel is timed over
+    :attr:`PROBE` ticks in turn (the first of them, a compile or a pool start, not counted);
+    the faster one then runs for :attr:`HOLD` ticks before both are timed again. The rows do
+    not depend on the choice (the same arithmetic per plant; tested)."""
+
+    PROBE = 20
+    HOLD = 2000
+
+    def __init__(self, parallel: bool = True) -> None:
+        self.allowed = parallel
+        self.parallel = parallel  # the kernel of the next tick
+        self.medians: dict[bool, float] = {}  # s per tick of each kernel, last timed
+        self._phase, self._left, self._times = "probe", self.PROBE + 1, []
+
+    def record(self, seconds: float) -> None:
+        """The wall time [s] of the tick just run with :attr:`parallel`'s kernel."""
+        if not self.allowed:
+            return
+        self._left -= 1
+        if self._phase == "hold":
+            if self._left <= 0:  # time both again, the parallel one first
+                self.parallel, self._phase, self._left = True, "probe", self.PROBE + 1
+            return
+        self._times.append(seconds)
+        if self._left > 0:
+            return
+        times = sorted(self._times[1:])
+        self.medians[self.parallel] = times[len(times) // 2]
+        self._times, self._left = [], self.PROBE + 1
+        if self.parallel:  # the parallel kernel timed: now the serial one
+            self.parallel = False
+            return
+        self.parallel = self.medians[True] < self.medians[False]
+        self._phase, self._left = "hold", self.HOLD
 
 
 class ObservedBatch:
@@ -264,9 +326,10 @@ class ObservedBatch:
 
     CHECKED, STOP, TIME, COST = 13, 14, 15, 16  # columns of the values after observe's
 
-    def __init__(self, plants: list) -> None:
+    def __init__(self, plants: list, picker: KernelPicker | None = None) -> None:
         from numba import typed
 
+        self.picker = picker if picker is not None else KernelPicker()
         self.plants = list(plants)
         self._views = [p.views for p in plants]
         self._mjs = typed.List([p.stepper.views for p in plants])
@@ -283,13 +346,40 @@ class ObservedBatch:
                 and all(a is b for a, b in zip(plants, self.plants, strict=True))
                 and all(p.views is v for p, v in zip(plants, self._views, strict=True)))
 
+    def repack(self, plants: list) -> bool:
+        """Pack ``plants`` (as many as this batch holds) in place of the ones it holds, slot by
+        slot where a plant or its reset state changed (a rebuild of the typed lists costs ~0.4
+        ms a plant: an env's reset then cost more than its episode's ticks); False, changing
+        nothing, when their number differs."""
+        if len(plants) != len(self.plants):
+            return False
+        for j, p in enumerate(plants):
+            if p is self.plants[j] and p.views is self._views[j]:
+                continue
+            self.plants[j], self._views[j] = p, p.views
+            self._mjs[j], self._cylinders[j] = p.stepper.views, p.stepper.cylinders
+            self._observe[j], self._bounds[j] = p.views, p.bound_views()
+            self._n_steps[j] = p.steps_per_tick
+        return True
+
     def tick(self, commands: np.ndarray, t0: np.ndarray, target: np.ndarray,
              prev_tip: np.ndarray, rate: np.ndarray, u: np.ndarray,
-             weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """One control tick of every plant with spool ``commands[b]`` [m]; returns the
-        (B, 17) values of :func:`step_observe_batch` (its other arguments) and the clamped
-        steps."""
-        parallel_call(step_observe_batch, self._mjs, self._cylinders, self._observe,
-                      self._bounds, self._n_steps, commands, t0, target, prev_tip, rate, u,
-                      weights, self.clamped, self.values)
+             weights: np.ndarray, active: np.ndarray | None = None,
+             ) -> tuple[np.ndarray, np.ndarray]:
+        """One control tick of every plant (where ``active[b]``, default all) with spool
+        ``commands[b]`` [m]; returns the (B, 17) values of :func:`step_observe_batch` (its
+        other arguments; rows of inactive plants as they were) and the clamped steps."""
+        if active is None:
+            active = np.ones(len(self.plants), dtype=np.bool_)
+        picker = self.picker
+        start = time.perf_counter()
+        if picker.parallel:
+            parallel_call(step_observe_batch, self._mjs, self._cylinders, self._observe,
+                          self._bounds, self._n_steps, active, commands, t0, target, prev_tip,
+                          rate, u, weights, self.clamped, self.values)
+        else:
+            step_observe_serial(self._mjs, self._cylinders, self._observe, self._bounds,
+                                self._n_steps, active, commands, t0, target, prev_tip, rate, u,
+                                weights, self.clamped, self.values)
+        picker.record(time.perf_counter() - start)
         return self.values, self.clamped
