@@ -54,7 +54,12 @@ def main() -> None:
     ap.add_argument("--eval", type=int, default=100)
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--collect-only", action="store_true")
+    ap.add_argument("--ppo", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a PPO_KWARGS entry (a Python literal; policy_kwargs keys "
+                         "as policy_kwargs.KEY), for studies: the targets are judged on the "
+                         "defaults")
     args = ap.parse_args()
+    kwargs = _overrides(args.ppo)
 
     import torch
     from stable_baselines3 import PPO
@@ -89,10 +94,10 @@ def main() -> None:
                                           bool(info.get("is_success", False))))
             return True
 
-    model = PPO("MlpPolicy", venv, seed=args.seed, verbose=0, device="cpu", **PPO_KWARGS)
+    model = PPO("MlpPolicy", venv, seed=args.seed, verbose=0, device="cpu", **kwargs)
     timing = Timing()
     if args.collect_only:
-        model.learn(args.envs * PPO_KWARGS["n_steps"] * 3, callback=timing)
+        model.learn(args.envs * kwargs["n_steps"] * 3, callback=timing)
         sim = timing.collected * period / timing.collect_s
         print(f"collection: {args.envs} envs, {args.preset}: {timing.collected} steps in "
               f"{timing.collect_s:.1f} s = {sim:.1f} simulated s per wall s")
@@ -131,12 +136,27 @@ def main() -> None:
         w.writerows(timing.episodes)
     (out / "result.json").write_text(json.dumps({
         "preset": args.preset, "steps": args.steps, "envs": args.envs, "seed": args.seed,
-        "ppo": {k: v for k, v in PPO_KWARGS.items() if k != "policy_kwargs"},
-        "policy_kwargs": PPO_KWARGS["policy_kwargs"], "train_wall_s": train_s,
+        "ppo": {k: v for k, v in kwargs.items() if k != "policy_kwargs"},
+        "policy_kwargs": kwargs["policy_kwargs"], "train_wall_s": train_s,
         "collection_wall_s": timing.collect_s, "simulated_s_per_wall_s": sim,
         "eval_episodes": args.eval, "eval_success": successes, "eval_success_share": share,
         "eval_return_median": float(np.median(returns)), "eval_wall_s": eval_s}, indent=2))
     _plot(out / "curve.png", timing.episodes, args, train_s, share)
+
+
+def _overrides(items: list[str]) -> dict:
+    import ast
+    import copy
+
+    kwargs = copy.deepcopy(PPO_KWARGS)
+    for item in items:
+        key, _, value = item.partition("=")
+        if not value or (key not in kwargs and not key.startswith("policy_kwargs.")):
+            raise SystemExit(f"--ppo {item!r}: give KEY=VALUE, KEY one of "
+                             f"{', '.join(kwargs)} or policy_kwargs.KEY")
+        target = kwargs["policy_kwargs"] if key.startswith("policy_kwargs.") else kwargs
+        target[key.removeprefix("policy_kwargs.")] = ast.literal_eval(value)
+    return kwargs
 
 
 def _plot(path: Path, episodes: list, args: argparse.Namespace, wall_s: float,
@@ -168,7 +188,7 @@ def _plot(path: Path, episodes: list, args: argparse.Namespace, wall_s: float,
     ax2.set_ylabel("success share")
     ax.set_title(f"PPO on {args.preset}, {args.envs} envs: {wall_s:.0f} s wall; held-out "
                  f"deterministic success {100 * share:.0f} %")
-    fig.legend(loc="lower right")
+    fig.legend(loc="center right")
     fig.tight_layout()
     fig.savefig(path, dpi=100)
 

@@ -76,6 +76,7 @@ class _Lane:
         self.sums = np.zeros((n, 4))  # the step's Σ cost, tracking, vibration, effort
         self.per_step = np.ones(n, dtype=np.int64)  # ticks per step
         self.in_step = np.zeros(n, dtype=np.int64)  # ticks of the step so far
+        self.cavitated = np.zeros(n, dtype=np.int64)  # clamped steps of the lane's ticks
         self.spool_max = np.zeros(n)
 
 
@@ -117,7 +118,9 @@ class FlexBoomVectorEnv(VectorEnv):
         self._lane = _Lane(num_envs)
         self._active = np.zeros(num_envs, dtype=np.bool_)  # the sub-envs ticking (the batch)
         self._picker = KernelPicker(self.parallel and num_envs > 1)
+        self._ticks = np.ones(num_envs, dtype=np.int64)  # ticks per plant in one call
         self._weights = np.array(first._w, dtype=float)
+        self._tick_weights = np.tile(np.append(self._weights, 0.0), (num_envs, 1))
 
     def reset(self, *, seed: int | list[int | None] | None = None,
               options: dict[str, Any] | None = None):
@@ -199,10 +202,11 @@ class FlexBoomVectorEnv(VectorEnv):
                 self._truncations.copy(), infos)
 
     def _run_ticks(self, live: list[int]) -> None:
-        """The ticks of one step of the sub-envs ``live`` (each has begun its step): tick by
-        tick, all of them together, until each has ended its step. A sub-env's plain ticks are
-        booked on the lane's arrays while it may (``_lane_enter``), the rest by the sub-env
-        itself (``_begin_tick``/``_end``); at the end every sub-env holds its own state."""
+        """The ticks of one step of the sub-envs ``live`` (each has begun its step), until each
+        has ended its step. In the compiled batch a sub-env's plain ticks run and are booked
+        in one call as far as they may (``_lane_enter``: to its step's end or its next event,
+        move or last tick), the rest tick by tick, booked by the sub-env itself
+        (``_begin_tick``/``_end``); at the end every sub-env holds its own state."""
         envs, lane = self.envs, self._lane
         batched = self._batched()
         for i in live:
@@ -217,7 +221,7 @@ class FlexBoomVectorEnv(VectorEnv):
                     envs[i]._begin_tick()
                     python.append(i)
             if batched:
-                ended = self._batched_tick(going, set(python))
+                ended = self._batched_ticks(going, python)
             else:
                 clamped = self._serial_tick(going)
                 ended = [i for i, c in zip(going, clamped, strict=True) if envs[i]._end(c)]
@@ -226,6 +230,7 @@ class FlexBoomVectorEnv(VectorEnv):
                 going = [i for i in going if i not in stop]
         for i in live:
             self._lane_sync(i)
+
     def _actions(self, actions: Any) -> np.ndarray:
         """The batch as a float (num_envs, 1) array; ValueError, before anything steps, for
         another shape or something not numbers (a row's non-finite value is refused by its
@@ -306,13 +311,13 @@ class FlexBoomVectorEnv(VectorEnv):
         env._in_step = int(lane.in_step[i])
         lane.on[i] = False
 
-    def _batched_tick(self, going: list[int], python: set[int]) -> list[int]:
-        """One tick of the sub-envs ``going`` in one
-        :class:`~mjflex.plants.tick_loop.ObservedBatch` region. The sub-envs in ``python`` have
-        begun their tick themselves and end it themselves (``FlexBoomEnv._end``); the others
-        (the lane) are plain ticks, booked here on arrays with the same arithmetic (the
-        region's cost and check), unless the check fails or a stop is touched: then they end it
-        themselves too. Returns the sub-envs whose step this tick ended."""
+    def _batched_ticks(self, going: list[int], python: list[int]) -> list[int]:
+        """One compiled call over the sub-envs ``going``
+        (:meth:`~mjflex.plants.tick_loop.ObservedBatch.run`): one tick of those in ``python``
+        (they have begun it and end it themselves, ``FlexBoomEnv._end``), and of each in the
+        lane its plain ticks as far as it may, booked in the call on the lane's arrays with
+        the sub-env's arithmetic; a lane tick that fails the check or touches a stop ends its
+        run and is booked by the sub-env too. Returns the sub-envs whose step ended."""
         from mjflex.plants.tick_loop import ObservedBatch as OB
 
         envs, lane = self.envs, self._lane
@@ -320,42 +325,32 @@ class FlexBoomVectorEnv(VectorEnv):
         batch = self._batch
         if batch is None or not (batch.packs(plants) or batch.repack(plants)):
             batch = self._batch = OB(plants, self._picker)
-        active = self._active
+        active, ticks, weights = self._active, self._ticks, self._tick_weights
         active[:] = False
         active[going] = True
-        u = lane.u
         for i in python:
-            u[i] = envs[i]._u
-        values, clamped = batch.tick(u * lane.spool_max, lane.t, lane.target,
-                                     lane.values[:, 4], lane.rate, u, self._weights, active)
+            lane.u[i] = envs[i]._u
+        ticks[:] = 1
+        capacity = np.minimum(lane.until - lane.k, lane.per_step - lane.in_step)
+        ticks[lane.on] = np.maximum(capacity[lane.on], 1)
+        weights[:, 4] = lane.u
+        in_lane = lane.on.copy()
+        lane.cavitated[:] = 0
+        values, clamped = batch.run(active, lane.u * lane.spool_max, lane.target, lane.rate,
+                                    weights, in_lane, ticks, lane.t, lane.k, lane.values,
+                                    lane.sums, lane.vibration, lane.in_step, lane.cavitated)
         ended = []
-        lane_ok = lane.on & active & (values[:, OB.CHECKED] != 0.0) & (values[:, OB.STOP] == 0.0)
         for i in going:
-            if lane_ok[i]:
+            if lane.cavitated[i]:  # the plant's cavitation count stays current
+                envs[i].plant._cav += int(lane.cavitated[i])
+            if lane.on[i] and in_lane[i]:  # every tick plain
+                if lane.in_step[i] >= lane.per_step[i]:
+                    ended.append(i)
                 continue
-            if i not in python:  # a lane tick that may fail or touched a stop
+            if lane.on[i]:  # a lane tick that may fail or touched a stop
                 self._lane_sync(i)
             if envs[i]._end(int(clamped[i]), values[i, :13]):
                 ended.append(i)
-        i = np.flatnonzero(lane_ok)
-        if i.size:
-            lane.k[i] += 1
-            e = values[i, 0] - lane.target[i]
-            tip_rate = (values[i, 4] - lane.values[i, 4]) * lane.rate[i]
-            w = self._weights
-            vibration = w[1] * tip_rate * tip_rate
-            lane.vibration[i] += vibration
-            sums = lane.sums
-            sums[i, 1] += w[0] * e * e + w[3] * np.abs(e)
-            sums[i, 2] += vibration
-            sums[i, 3] += w[2] * u[i] * u[i]
-            sums[i, 0] += values[i, OB.COST]
-            lane.in_step[i] += 1
-            lane.t[i] = values[i, OB.TIME]
-            lane.values[i] = values[i, :11]
-            for ii in i[clamped[i] > 0]:  # the plant's cavitation count stays current
-                envs[ii].plant._cav += int(clamped[ii])
-            ended.extend(int(ii) for ii in i[lane.in_step[i] >= lane.per_step[i]])
         return ended
 
     def _serial_tick(self, going: list[int]) -> list[int]:

@@ -218,43 +218,74 @@ def law_views(law: LawPack) -> LawViews:
 if HAVE_NUMBA:
     import numba
 
-    def _step_observe_batch(mjs, cylinders, views, bounds, n_steps, active, commands, t0,
-                            target, prev_tip, rate, u, weights, clamped, out):
-        """One control tick of many MuJoCo plants, compiled twice: in one parallel region
-        (:func:`step_observe_batch`, ``prange``) and on the calling thread
+    def _step_observe_batch(mjs, cylinders, views, bounds, n_steps, active, commands, target,
+                            rate, weights, lane, ticks, t, k, values, sums, vibration, in_step,
+                            cavitated, clamped, out):
+        """Up to ``ticks[b]`` control ticks of each MuJoCo plant ``b`` where ``active[b]``
+        (the others are left as they are), compiled twice: in one parallel region over the
+        plants (:func:`step_observe_batch`, ``prange``) and on the calling thread
         (:func:`step_observe_serial`), both without the GIL; ``mjs``, ``cylinders``, ``views``,
-        ``bounds`` typed lists of their records. Plant ``b`` (where ``active[b]``; the others
-        are left as they are) holds the spool ``commands[b]`` [m] over ``n_steps[b]`` physics
-        steps (clamped steps into ``clamped[b]``); then ``out[b]`` gets
+        ``bounds`` typed lists of their records. Each tick holds the spool ``commands[b]`` [m]
+        over ``n_steps[b]`` physics steps, then ``out[b]`` gets
         :func:`~mjflex.plants.observe.observe`'s 13 values, and in the columns of
-        :class:`ObservedBatch`: ``CHECKED`` 1.0 where the plant's divergence and stroke
-        check will pass (else 0.0: the plant's own check decides), ``STOP`` the time its cylinders
-        spent on an end stop [s], ``TIME`` the plant time after the tick (``t0[b]`` plus the steps,
-        added as MuJoCo adds them) and ``COST`` the env's tick cost for ``target``, the previous tip
-        deflection, the control rate, the action ``u`` and the reward ``weights`` (the arithmetic of
-        ``FlexBoomEnv._end``, in its order)."""
-        wt, wv, wu, wa = weights[0], weights[1], weights[2], weights[3]
+        :class:`ObservedBatch`: ``CHECKED`` 1.0 where the plant's divergence and stroke check
+        will pass (else 0.0: the plant's own check decides), ``STOP`` the time its cylinders
+        spent on an end stop [s], ``TIME`` the plant time after the tick (``t[b]`` plus the
+        steps, added as MuJoCo adds them) and ``COST`` the env's tick cost for ``target``, the
+        previous tip deflection ``values[b, 4]``, the control rate and ``weights[b]`` (w_theta,
+        w_vibration, w_effort, w_theta_abs and the action u held: the arithmetic of
+        ``FlexBoomEnv._end``, in its order).
+
+        A tick of a plant in the env's lane (``lane[b]``) that passes the check and touched no
+        stop is booked here, as the lane would book it on arrays: ``k``, ``t``, ``values``
+        (the 11 observation values after t), ``sums`` (the step's Σ cost, tracking, vibration,
+        effort), ``vibration`` (the episode's Σ), ``in_step``, and its clamped steps into
+        ``cavitated``; the plant goes on to its next tick. Any other tick ends the plant's
+        run: its row stays in ``out`` and its clamped steps in ``clamped``, for the env to
+        book (``FlexBoomEnv._end``); ``out[b, 13]`` is then the check and ``lane[b]`` is
+        cleared to say so."""
         for i in numba.prange(len(mjs)):
             b = np.int64(i)  # prange counts in uint64
             if not active[b]:
                 continue
             mj, cyl, v, bd = mjs[b], cylinders[b], views[b], bounds[b]
-            cyl.spool[0] = commands[b]
-            clamped[b] = run_steps(mj, cyl, n_steps[b])
-            values = observe(v, cyl.state[0], cyl.cyl[0])
-            for j in range(13):
-                out[b, j] = values[j]
-            out[b, 13] = 1.0 if within_bounds(values, bd.warnings[bd.bad], bd.max_elastic,
-                                              bd.max_speed, mj.length, mj.act, bd.y_lo,
-                                              bd.y_hi) else 0.0
-            stop = 0.0
-            for c in range(cyl.state.shape[0]):
-                stop += cyl.state[c, STOP_TIME]
-            out[b, 14] = stop
-            out[b, 15] = time_after(t0[b], mj.dt, n_steps[b])
-            e = values.theta - target[b]
-            r = (values.tip_deflection - prev_tip[b]) * rate[b]
-            out[b, 16] = wt * e * e + wa * abs(e) + wv * r * r + wu * u[b] * u[b]
+            wt, wv, wu, wa, u = (weights[b, 0], weights[b, 1], weights[b, 2], weights[b, 3],
+                                 weights[b, 4])
+            for _ in range(ticks[b]):
+                cyl.spool[0] = commands[b]
+                c = run_steps(mj, cyl, n_steps[b])
+                tick_values = observe(v, cyl.state[0], cyl.cyl[0])
+                for j in range(13):
+                    out[b, j] = tick_values[j]
+                checked = within_bounds(tick_values, bd.warnings[bd.bad], bd.max_elastic,
+                                        bd.max_speed, mj.length, mj.act, bd.y_lo, bd.y_hi)
+                out[b, 13] = 1.0 if checked else 0.0
+                stop = 0.0
+                for cc in range(cyl.state.shape[0]):
+                    stop += cyl.state[cc, STOP_TIME]
+                out[b, 14] = stop
+                t_after = time_after(t[b], mj.dt, n_steps[b])
+                out[b, 15] = t_after
+                e = tick_values.theta - target[b]
+                r = (tick_values.tip_deflection - values[b, 4]) * rate[b]
+                cost = wt * e * e + wa * abs(e) + wv * r * r + wu * u * u
+                out[b, 16] = cost
+                if not (lane[b] and checked and stop == 0.0):
+                    clamped[b] = c
+                    lane[b] = False
+                    break
+                vib = wv * r * r
+                vibration[b] += vib
+                sums[b, 1] += wt * e * e + wa * abs(e)
+                sums[b, 2] += vib
+                sums[b, 3] += wu * u * u
+                sums[b, 0] += cost
+                in_step[b] += 1
+                k[b] += 1
+                t[b] = t_after
+                for j in range(11):
+                    values[b, j] = tick_values[j]
+                cavitated[b] += c
 
     _compile = functools.partial(numba.njit, cache=CACHE_DIR is not None, nogil=True,
                                  error_model="numpy")
@@ -362,24 +393,22 @@ class ObservedBatch:
             self._n_steps[j] = p.steps_per_tick
         return True
 
-    def tick(self, commands: np.ndarray, t0: np.ndarray, target: np.ndarray,
-             prev_tip: np.ndarray, rate: np.ndarray, u: np.ndarray,
-             weights: np.ndarray, active: np.ndarray | None = None,
-             ) -> tuple[np.ndarray, np.ndarray]:
-        """One control tick of every plant (where ``active[b]``, default all) with spool
-        ``commands[b]`` [m]; returns the (B, 17) values of :func:`step_observe_batch` (its
-        other arguments; rows of inactive plants as they were) and the clamped steps."""
-        if active is None:
-            active = np.ones(len(self.plants), dtype=np.bool_)
+    def run(self, active: np.ndarray, commands: np.ndarray, target: np.ndarray,
+            rate: np.ndarray, weights: np.ndarray, lane: np.ndarray, ticks: np.ndarray,
+            t: np.ndarray, k: np.ndarray, values: np.ndarray, sums: np.ndarray,
+            vibration: np.ndarray, in_step: np.ndarray, cavitated: np.ndarray,
+            ) -> tuple[np.ndarray, np.ndarray]:
+        """Run :func:`step_observe_batch` (or its serial twin, :class:`KernelPicker`) over the
+        plants (its arguments, updated in place); returns the (B, 17) rows of the ticks left
+        to the env and their clamped steps."""
         picker = self.picker
         start = time.perf_counter()
+        args = (self._mjs, self._cylinders, self._observe, self._bounds, self._n_steps, active,
+                commands, target, rate, weights, lane, ticks, t, k, values, sums, vibration,
+                in_step, cavitated, self.clamped, self.values)
         if picker.parallel:
-            parallel_call(step_observe_batch, self._mjs, self._cylinders, self._observe,
-                          self._bounds, self._n_steps, active, commands, t0, target, prev_tip,
-                          rate, u, weights, self.clamped, self.values)
+            parallel_call(step_observe_batch, *args)
         else:
-            step_observe_serial(self._mjs, self._cylinders, self._observe, self._bounds,
-                                self._n_steps, active, commands, t0, target, prev_tip, rate, u,
-                                weights, self.clamped, self.values)
-        picker.record(time.perf_counter() - start)
+            step_observe_serial(*args)
+        picker.record((time.perf_counter() - start) / max(int(ticks[active].max(initial=1)), 1))
         return self.values, self.clamped
