@@ -14,8 +14,9 @@ env steps, the wall time in the title), ``curve.csv``, the model (``model.zip``)
 share). Targets (issue 23): >= 80 % success on ``paper``, >= 60 % on ``realistic`` within 300k
 env steps; collection at 16 envs >= 20 simulated s per wall s.
 
-``--collect-only`` measures only SB3's collection (a random initial policy, ``--envs`` envs,
-no training) and prints the simulated seconds per wall second.
+``--collect-only`` measures SB3's collection over 5 rollouts after a first untimed one (its
+first calls compile), with the policy's short updates between them, and prints the simulated
+seconds per wall second (the training's figure leaves out the first rollout too).
 """
 
 from __future__ import annotations
@@ -79,13 +80,16 @@ def main() -> None:
         def __init__(self) -> None:
             super().__init__()
             self.collect_s, self.collected, self.episodes = 0.0, 0, []
+            self.rollouts = 0  # the first is not timed: numba's first calls compile
 
         def _on_rollout_start(self) -> None:
             self._t0, self._n0 = time.perf_counter(), self.num_timesteps
 
         def _on_rollout_end(self) -> None:
-            self.collect_s += time.perf_counter() - self._t0
-            self.collected += self.num_timesteps - self._n0
+            self.rollouts += 1
+            if self.rollouts > 1:
+                self.collect_s += time.perf_counter() - self._t0
+                self.collected += self.num_timesteps - self._n0
 
         def _on_step(self) -> bool:
             for info in self.locals["infos"]:
@@ -97,7 +101,7 @@ def main() -> None:
     model = PPO("MlpPolicy", venv, seed=args.seed, verbose=0, device="cpu", **kwargs)
     timing = Timing()
     if args.collect_only:
-        model.learn(args.envs * kwargs["n_steps"] * 3, callback=timing)
+        model.learn(args.envs * kwargs["n_steps"] * 6, callback=timing)
         sim = timing.collected * period / timing.collect_s
         print(f"collection: {args.envs} envs, {args.preset}: {timing.collected} steps in "
               f"{timing.collect_s:.1f} s = {sim:.1f} simulated s per wall s")

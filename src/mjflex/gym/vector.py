@@ -2,13 +2,14 @@
 
 ``FlexBoomVectorEnv(num_envs, config, **fields).step(actions)`` does what ``num_envs``
 :class:`~mjflex.gym.FlexBoomEnv` steps would: each sub-env begins its step (its action held for
-its ``control_period``), then the step's ticks run for all of them together, ONE compiled call
-per tick (:class:`mjflex.plants.tick_loop.ObservedBatch`: compiled plants, no GIL) that steps
-every crane's physics and computes its observation, check, time and tick cost; then each
-sub-env ends its step (observation, sensors, reward, flags: ``FlexBoomEnv._finish``). A plain
-tick (no event, no move, no end stop, not the last tick, no log) is booked here on arrays for
-all such cranes at once (the *lane*, :class:`_Lane`); any other tick the sub-env books itself
-(``_begin_tick``/``_end``) from the state the lane hands back (:meth:`_lane_sync`). Between
+its ``control_period``), then the step's ticks run for all of them in compiled calls
+(:meth:`mjflex.plants.tick_loop.ObservedBatch.run`: compiled plants, no GIL) that step every
+crane's physics and compute its observation, check, time and tick cost; then each sub-env ends
+its step (observation, sensors, reward, flags: ``FlexBoomEnv._finish``). Plain ticks (no event,
+no move, no end stop, no check that may fail, not the last tick, no log) run back to back in one
+call and are booked there on the lane's arrays (the *lane*, :class:`_Lane`), with the sub-env's
+arithmetic; any other tick the sub-env books itself (``_begin_tick``/``_end``) from the state the
+lane hands back (:meth:`_lane_sync`), one call per tick. Between
 steps every sub-env holds its own state. The rows equal those of
 ``gymnasium.vector.SyncVectorEnv`` over the same :class:`~mjflex.gym.FlexBoomEnv` s with the
 same seeds (tested).
@@ -27,8 +28,8 @@ refused by its sub-env, after the sub-envs before it have stepped, as ``SyncVect
 The env pickles and deep-copies (the compiled batch is rebuilt at the next step) and the copy
 steps on bit for bit.
 
-Threads: each tick runs either numba's parallel region over the cranes or the same loop on the
-calling thread, whichever measures faster (:class:`~mjflex.plants.tick_loop.KernelPicker`,
+Threads: each call runs either numba's parallel region over the cranes or the same loop on the
+calling thread, whichever measures faster per tick (:class:`~mjflex.plants.tick_loop.KernelPicker`,
 re-timed every 2000 ticks; the rows do not depend on it). Where another process holds a core
 (a test run, a second training) the region waits for a descheduled worker: 16 cranes took 7 ms
 a tick in it against ~0.9 ms on one thread, on this 2-core VM. ``parallel=False`` always runs
