@@ -114,7 +114,7 @@ def single(repeats: int, ticks: int) -> None:
 def batched(repeats: int, ticks: int, batches: list[int]) -> None:
     print(f"## 2. batched: {ticks} steps of B cranes per timing, {CORES} cores")
     duration = (ticks + 10) / 1000.0
-    real_tick = ObservedBatch.tick
+    real_tick = ObservedBatch.run
     inside = [0.0]
 
     def timed_tick(self, *args):
@@ -138,13 +138,13 @@ def batched(repeats: int, ticks: int, batches: list[int]) -> None:
                 acts = actions(hold, ticks)
                 bare = bare_seconds([p.model for p in plants], [p.data for p in plants],
                                     10 * ticks, CORES)
-                ObservedBatch.tick = timed_tick
+                ObservedBatch.run = timed_tick
                 inside[0] = 0.0
                 start = time.perf_counter()
                 for a in acts:
                     env.step(a)
                 wall = time.perf_counter() - start
-                ObservedBatch.tick = real_tick
+                ObservedBatch.run = real_tick
                 if rep:
                     rows[name][0].append(b * ticks / wall)
                     rows[name][1].append(100 * bare / wall)

@@ -13,9 +13,8 @@ crane in one call), with the conventions SB3's own ``DummyVecEnv`` keeps:
 - ``seed(s)`` seeds env i with s + i at the next ``reset``, per-env ``reset`` options are kept
   as ``VecEnv`` keeps them;
 - ``get_attr``, ``set_attr``, ``env_method`` reach the sub-envs (:class:`~mjflex.gym.
-  FlexBoomEnv`); while the batch books plain ticks on its arrays (:mod:`mjflex.gym.vector`)
-  their tick count, last action, last observation and running vibration sum are the batch's,
-  not theirs. ``env_method`` refuses ``step`` and ``reset``: the batch steps and resets them
+  FlexBoomEnv`), which hold their own state between steps (:mod:`mjflex.gym.vector`).
+  ``env_method`` refuses ``step`` and ``reset``: the batch steps and resets them
   (``reset()`` of this env, its ``seed`` and options).
 
 The spaces are the env's, float32 by default (SB3 warns about float64 actions). Info values are

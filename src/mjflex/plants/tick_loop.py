@@ -350,10 +350,11 @@ class KernelPicker:
 
 class ObservedBatch:
     """Compiled MuJoCo plants (each after its reset) packed once for
-    :func:`step_observe_batch`: ``tick(...)`` steps them all one control tick and returns the
-    (B, 17) values and the clamped steps. Rebuild it when a plant changes or is reset (its
-    moment index moves): :meth:`packs` says whether it packs these plants in this state (it
-    holds them, so their identity is never reused while it lives)."""
+    :func:`step_observe_batch`: ``run(...)`` steps them all, each as many plain ticks as it
+    may, and returns the (B, 17) rows of the ticks left to the env and their clamped steps. Rebuild
+    it when a plant changes or is reset (its moment index moves): :meth:`packs` says whether it
+    packs these plants in this state (it holds them, so their identity is never reused while it
+    lives)."""
 
     CHECKED, STOP, TIME, COST = 13, 14, 15, 16  # columns of the values after observe's
 
